@@ -62,22 +62,7 @@ void StageEntry(const h5::File& file, const CheckpointEntry& e,
 
 }  // namespace
 
-static void WriteCheckpointFile(const std::string& path, std::span<const CheckpointEntry> entries);
-
-void SaveCheckpoint(const std::string& path, std::span<const CheckpointEntry> entries) {
-  // written under a temporary name and renamed: a crash mid-write keeps the previous file
-  const std::string tmp = path + ".tmp";
-  WriteCheckpointFile(tmp, entries);
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw Error("checkpoint: cannot rename " + tmp + " to " + path + ": " + ec.message());
-}
-
-static void WriteCheckpointFile(const std::string& path,
-                                std::span<const CheckpointEntry> entries) {
-  h5::File file = h5::File::Create(path);
-  file.WriteAttribute("/", "format", std::string(kCheckpointFormat));
-  file.WriteAttribute("/", "format_version", kCheckpointFormatVersion);
+void WriteCheckpointEntries(h5::File& file, std::span<const CheckpointEntry> entries) {
   for (const CheckpointEntry& e : entries) {
     if (e.params == nullptr) throw Error("checkpoint: entry '" + e.name + "' has no params");
     const ParamSet& p = *e.params;
@@ -99,6 +84,34 @@ static void WriteCheckpointFile(const std::string& path,
   }
 }
 
+void ReadCheckpointEntries(const h5::File& file, std::span<const CheckpointEntry> entries,
+                           const std::vector<std::string>& groups) {
+  std::vector<Staged> staged;
+  std::vector<std::vector<std::pair<int, int64_t>>> steps(entries.size());
+  for (size_t i = 0; i < entries.size(); ++i) {
+    if (entries[i].params == nullptr) throw Error("checkpoint: entry '" + entries[i].name + "' has no params");
+    StageEntry(file, entries[i], groups, staged, steps[i]);
+  }
+  // everything read and checked: apply
+  for (const Staged& s : staged) std::memcpy(s.dst, s.data.data(), s.data.size() * sizeof(float));
+  for (size_t i = 0; i < entries.size(); ++i)
+    for (const auto& [g, step] : steps[i]) entries[i].adam->set_step(g, step);
+}
+
+void SaveCheckpoint(const std::string& path, std::span<const CheckpointEntry> entries) {
+  // written under a temporary name and renamed: a crash mid-write keeps the previous file
+  const std::string tmp = path + ".tmp";
+  {
+    h5::File file = h5::File::Create(tmp);
+    file.WriteAttribute("/", "format", std::string(kCheckpointFormat));
+    file.WriteAttribute("/", "format_version", kCheckpointFormatVersion);
+    WriteCheckpointEntries(file, entries);
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw Error("checkpoint: cannot rename " + tmp + " to " + path + ": " + ec.message());
+}
+
 void LoadCheckpoint(const std::string& path, std::span<const CheckpointEntry> entries,
                     const std::vector<std::string>& groups) {
   const h5::File file = h5::File::OpenReadOnly(path);
@@ -110,16 +123,7 @@ void LoadCheckpoint(const std::string& path, std::span<const CheckpointEntry> en
     file.Fail("/", "format_version " + std::to_string(version) + ", this build reads " +
                        std::to_string(kCheckpointFormatVersion));
   }
-  std::vector<Staged> staged;
-  std::vector<std::vector<std::pair<int, int64_t>>> steps(entries.size());
-  for (size_t i = 0; i < entries.size(); ++i) {
-    if (entries[i].params == nullptr) throw Error("checkpoint: entry '" + entries[i].name + "' has no params");
-    StageEntry(file, entries[i], groups, staged, steps[i]);
-  }
-  // everything read and checked: apply
-  for (const Staged& s : staged) std::memcpy(s.dst, s.data.data(), s.data.size() * sizeof(float));
-  for (size_t i = 0; i < entries.size(); ++i)
-    for (const auto& [g, step] : steps[i]) entries[i].adam->set_step(g, step);
+  ReadCheckpointEntries(file, entries, groups);
 }
 
 }  // namespace apb::nn

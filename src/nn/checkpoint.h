@@ -16,6 +16,10 @@
 #include "nn/adam.h"
 #include "nn/params.h"
 
+namespace apb::h5 {
+class File;
+}
+
 namespace apb::nn {
 
 inline constexpr int64_t kCheckpointFormatVersion = 1;
@@ -36,5 +40,11 @@ void SaveCheckpoint(const std::string& path, std::span<const CheckpointEntry> en
 // one-task policy).
 void LoadCheckpoint(const std::string& path, std::span<const CheckpointEntry> entries,
                     const std::vector<std::string>& groups = {});
+
+// The same layout inside an already open file, for files that hold more than parameters (the
+// training-run checkpoints of rl/run_checkpoint.h). Reading is all-or-nothing as above.
+void WriteCheckpointEntries(h5::File& file, std::span<const CheckpointEntry> entries);
+void ReadCheckpointEntries(const h5::File& file, std::span<const CheckpointEntry> entries,
+                           const std::vector<std::string>& groups = {});
 
 }  // namespace apb::nn

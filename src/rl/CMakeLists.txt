@@ -3,6 +3,7 @@ add_library(apb_rl STATIC
   action_noise.cc
   td3.cc
   td3_trainer.cc
+  td3_trainer_checkpoint.cc
   task_slices.cc
   param_noise.cc
   adapter_reset.cc

@@ -1,6 +1,7 @@
 #include "rl/replay_buffer.h"
 
 #include <algorithm>
+#include <string>
 
 #include <oneapi/tbb/parallel_for.h>
 
@@ -35,6 +36,37 @@ void ReplayBuffer::Add(std::span<const float> obs, std::span<const float> action
   next_ = (next_ + 1) % capacity_;
   size_ = std::min(size_ + 1, capacity_);
   ++total_added_;
+}
+
+void ReplayBuffer::Restore(int64_t size, int64_t next, int64_t total_added,
+                           std::span<const float> obs, std::span<const float> action,
+                           std::span<const float> reward, std::span<const float> next_obs,
+                           std::span<const uint8_t> terminated,
+                           std::span<const uint8_t> truncated) {
+  const bool cursor_ok = size >= 0 && size <= capacity_ && next >= 0 && next < capacity_ &&
+                         (size == capacity_ || next == size) && total_added >= size;
+  if (!cursor_ok) {
+    throw Error("replay buffer restore: size " + std::to_string(size) + ", next " +
+                std::to_string(next) + ", total " + std::to_string(total_added) +
+                " are not a valid state of a ring of capacity " + std::to_string(capacity_));
+  }
+  const size_t n = static_cast<size_t>(size);
+  if (obs.size() != n * obs_dim_ || next_obs.size() != n * obs_dim_ ||
+      action.size() != n * act_dim_ || reward.size() != n || terminated.size() != n ||
+      truncated.size() != n) {
+    throw Error("replay buffer restore: arrays do not hold " + std::to_string(size) +
+                " transitions of obs_dim " + std::to_string(obs_dim_) + ", act_dim " +
+                std::to_string(act_dim_));
+  }
+  std::copy(obs.begin(), obs.end(), obs_.begin());
+  std::copy(next_obs.begin(), next_obs.end(), next_obs_.begin());
+  std::copy(action.begin(), action.end(), action_.begin());
+  std::copy(reward.begin(), reward.end(), reward_.begin());
+  std::copy(terminated.begin(), terminated.end(), terminated_.begin());
+  std::copy(truncated.begin(), truncated.end(), truncated_.begin());
+  size_ = size;
+  next_ = next;
+  total_added_ = total_added;
 }
 
 void ReplayBuffer::Sample(int batch, Rng& rng, float* obs, float* action, float* reward,

@@ -40,6 +40,13 @@ class ReplayBuffer {
   std::span<const uint8_t> truncated() const { return truncated_; }    // (capacity)
   int64_t next_index() const { return next_; }
 
+  // Checkpoint restore: rows [0, size) of every array (as obs() etc. lay them out) and the
+  // ring cursor. Throws, changing nothing, if the sizes or the cursor are inconsistent.
+  void Restore(int64_t size, int64_t next, int64_t total_added, std::span<const float> obs,
+               std::span<const float> action, std::span<const float> reward,
+               std::span<const float> next_obs, std::span<const uint8_t> terminated,
+               std::span<const uint8_t> truncated);
+
  private:
   int64_t capacity_;
   int obs_dim_, act_dim_;

@@ -235,6 +235,8 @@ void Td3Trainer::Run(const std::function<void(const Td3Progress&)>& on_progress,
   while (step_ < config_.steps) {
     StepOnce();
     if (step_ % config_.eval_every == 0 || step_ == config_.steps) evaluate();
+    if (checkpoint_every_ > 0 && step_ % checkpoint_every_ == 0 && checkpoint_hook_)
+      checkpoint_hook_();
     if (std::chrono::duration<double>(Clock::now() - last_report).count() >= progress_seconds) {
       last_report = Clock::now();
       report();

@@ -96,6 +96,22 @@ class Td3Trainer {
     transition_sink_ = std::move(sink);
   }
 
+  // Checkpoints (td3_trainer_checkpoint.cc): everything the rest of the run depends on — the
+  // networks, targets and Adam moments, replay buffers, simulator and RNG states, counters,
+  // noise scales and the curve so far — written to `path` atomically (a crash mid-write
+  // keeps the previous file). `run_description` names the run (its resolved config);
+  // LoadCheckpoint refuses a checkpoint written under another one, or for another frozen
+  // state of the actor, and on any error leaves the trainer unusable (build a new one).
+  // A trainer built with the same config and prepared the same way, then loaded, continues
+  // bit-identically to the run that wrote the checkpoint.
+  void SaveCheckpoint(const std::string& path, const std::string& run_description) const;
+  void LoadCheckpoint(const std::string& path, const std::string& run_description);
+  // Run calls `hook` after every `every` steps, after that step's evaluation; 0: never.
+  void set_checkpoint_hook(int64_t every, std::function<void()> hook) {
+    checkpoint_every_ = every;
+    checkpoint_hook_ = std::move(hook);
+  }
+
   // Deterministic evaluation now: mean return over eval_episodes episodes per learner.
   EvalPoint Evaluate();
 
@@ -134,6 +150,8 @@ class Td3Trainer {
   double sim_seconds_ = 0.0, eval_seconds_ = 0.0;
   std::vector<EvalPoint> curve_;
   std::function<void(const TransitionRows&)> transition_sink_;
+  int64_t checkpoint_every_ = 0;
+  std::function<void()> checkpoint_hook_;
   // workspace (num_learners x dim)
   nn::RowMatrix obs_, next_obs_, actions_;
   nn::RowMatrix eval_actions_;  // (num_learners*eval_episodes x act_dim)

@@ -4,6 +4,7 @@ add_library(apb_sim STATIC
   rand_params.cc
   registry.cc
   batch_sim.cc
+  batch_sim_state.cc
   throughput.cc
   tasks/task_util.cc
   tasks/cheetah_common.cc

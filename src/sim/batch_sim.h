@@ -18,6 +18,20 @@
 
 namespace apb::sim {
 
+// Everything a BatchSim's future depends on, for checkpoints. Per environment the raw mjData
+// (its info header and main buffer: besides qpos and qvel this keeps the solver warm start and
+// the positions of the last substep that rewards read, so a restored run continues
+// bit-identically), its RNG, the episode counters and the current observation row.
+struct BatchSimState {
+  int64_t data_bytes = 0;               // per environment
+  std::vector<uint8_t> data;            // (num_envs x data_bytes)
+  std::vector<uint64_t> rng;            // (num_envs x 4)
+  std::vector<int32_t> episode_steps;   // (num_envs)
+  std::vector<double> episode_sum;      // (num_envs)
+  std::vector<float> obs;               // (num_envs x obs_dim)
+  std::vector<int64_t> instability_resets;  // (num_envs)
+};
+
 struct BatchSimConfig {
   std::string family;          // a registered family name (sim/registry.h)
   std::vector<double> params;  // one task parameter per environment; size = num_envs
@@ -71,6 +85,12 @@ class BatchSim {
   double param(int env) const { return params_[env]; }
   const mjModel& model(int env) const { return *env_model_[env]; }
   const mjData& data(int env) const { return *data_[env]; }
+  // Checkpoint support: the state after the last Step or Reset, and its restoration into a
+  // BatchSim built from the same config (sizes are checked; a mismatch throws and changes
+  // nothing).
+  BatchSimState SaveState() const;
+  void RestoreState(const BatchSimState& state);
+
   // Mutable access for tests that construct a state by hand; call Reobserve afterwards.
   mjData& mutable_data(int env) { return *data_[env]; }
   // Recomputes derived quantities (mj_forward) and the observation row of `env`.
@@ -91,7 +111,7 @@ class BatchSim {
   std::vector<const mjModel*> env_model_;    // (num_envs) model each environment runs
   std::vector<DataPtr> data_;                // (num_envs)
   std::vector<Rng> rng_;                     // (num_envs)
-  std::vector<int> episode_steps_;           // (num_envs)
+  std::vector<int32_t> episode_steps_;       // (num_envs)
   std::vector<double> episode_sum_;          // (num_envs)
   std::vector<double> ctrl_;                 // (num_envs x act_dim) clipped actions in double
   std::vector<float> obs_, final_obs_;       // (num_envs x obs_dim)

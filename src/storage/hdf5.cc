@@ -24,6 +24,7 @@ template <> hid_t NativeType<double>() { return H5T_NATIVE_DOUBLE; }
 template <> hid_t NativeType<int32_t>() { return H5T_NATIVE_INT32; }
 template <> hid_t NativeType<int64_t>() { return H5T_NATIVE_INT64; }
 template <> hid_t NativeType<uint8_t>() { return H5T_NATIVE_UINT8; }
+template <> hid_t NativeType<uint64_t>() { return H5T_NATIVE_UINT64; }
 
 hsize_t Count(const Shape& shape) {
   hsize_t n = 1;
@@ -191,6 +192,7 @@ APB_H5_INSTANTIATE(double)
 APB_H5_INSTANTIATE(int32_t)
 APB_H5_INSTANTIATE(int64_t)
 APB_H5_INSTANTIATE(uint8_t)
+APB_H5_INSTANTIATE(uint64_t)
 #undef APB_H5_INSTANTIATE
 
 }  // namespace apb::h5

@@ -85,8 +85,8 @@ void Run(const AdaptFlags& f, CLI::App* cmd) {
                                actor);
   });
   const char* mode = f.scratch ? "adapt-scratch" : f.random_backbone ? "adapt-random" : "adapt";
-  RunOutput out(f.out, mode, trainer.config());
-  RunWithOutput(trainer, out);
+  RunOutput out(RunDirectory(f.out, f.run), mode, trainer.config());
+  RunWithOutput(trainer, out, f.run);
 }
 
 }  // namespace
@@ -106,7 +106,7 @@ void RegisterAdapt(CLI::App& app) {
   cmd->add_option("--param-noise", f->param_noise, "parameter noise sigma");
   cmd->add_option("--init-scale", f->init_scale, "policy initialization coefficient of g, h");
   cmd->add_option("--reset-every", f->reset_every, "reset g, h every N episodes (0: never)");
-  cmd->add_option("--out", f->out, "output directory")->required();
+  cmd->add_option("--out", f->out, "output directory (required unless --resume)");
   cmd->callback([f, cmd] { Run(*f, cmd); });
 }
 

@@ -48,8 +48,8 @@ void Run(const MetaTrainFlags& f, CLI::App* cmd) {
   config.td3.shared_backbone = true;
 
   rl::Td3Trainer trainer(config);
-  RunOutput out(f.out, "meta-train", trainer.config(), "backbone.h5");
-  RunWithOutput(trainer, out);
+  RunOutput out(RunDirectory(f.out, f.run), "meta-train", trainer.config(), "backbone.h5");
+  RunWithOutput(trainer, out, f.run);
 }
 
 }  // namespace
@@ -61,7 +61,7 @@ void RegisterMetaTrain(CLI::App& app) {
   cmd->add_option("--family", f->family, "task family (default cheetah-vel)");
   cmd->add_option("--tasks", f->tasks, "meta-training tasks, sampled from the family (default 30)");
   AddRunFlags(cmd, "task", &f->run);
-  cmd->add_option("--out", f->out, "output directory")->required();
+  cmd->add_option("--out", f->out, "output directory (required unless --resume)");
   cmd->callback([f, cmd] { Run(*f, cmd); });
 }
 

@@ -44,9 +44,13 @@ void Run(const Td3Flags& f, CLI::App* cmd) {
   if (given("--param-noise")) config.param_noise.sigma = f.param_noise;
   if (given("--reset-every")) config.reset.every_episodes = f.reset_every;
   if (f.seeds < 1) throw Error("--seeds must be >= 1");
+  if (!f.dump.empty() && !f.run.resume.empty()) {
+    throw Error("--dump cannot be combined with --resume: the dataset of the stopped run ends "
+                "where it stopped, not at its checkpoint");
+  }
 
   rl::Td3Trainer trainer(config);  // validates everything before anything runs
-  RunOutput out(f.out, "td3", trainer.config());
+  RunOutput out(RunDirectory(f.out, f.run), "td3", trainer.config());
   std::unique_ptr<rl::TransitionDumper> dumper;
   if (!f.dump.empty()) {
     const nn::ApbPolicyConfig& pc = trainer.td3().actor().config();
@@ -56,7 +60,7 @@ void Run(const Td3Flags& f, CLI::App* cmd) {
         sim::GetFamily(config.family).Horizon());
     trainer.set_transition_sink([&](const rl::TransitionRows& r) { dumper->Add(r); });
   }
-  RunWithOutput(trainer, out);
+  RunWithOutput(trainer, out, f.run);
   if (dumper) dumper->Close();
 }
 
@@ -76,7 +80,7 @@ void RegisterTd3(CLI::App& app) {
   cmd->add_option("--reset-every", f->reset_every, "reset the adapters every N episodes (0: never)");
   cmd->add_option("--dump", f->dump,
                   "write every transition to this dataset (one file per learner: NAME-learnerK.h5)");
-  cmd->add_option("--out", f->out, "output directory")->required();
+  cmd->add_option("--out", f->out, "output directory (required unless --resume)");
   cmd->callback([f, cmd] { Run(*f, cmd); });
 }
 

@@ -1,11 +1,15 @@
 // apb: meta-reinforcement learning with an adaptive policy backbone, on multicore CPUs.
+#include <algorithm>
 #include <cstdio>
 #include <exception>
+#include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include "common/error.h"
 #include "tool/commands.h"
+#include "tool/invocation.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"apb: Adaptive Policy Backbone meta-RL on multicore CPUs (version " APB_VERSION ")"};
@@ -19,8 +23,16 @@ int main(int argc, char** argv) {
   apb::tool::RegisterCollect(app);
   apb::tool::RegisterExport(app);
   apb::tool::RegisterBc(app);
+  apb::tool::RecordInvocation(argc, argv);
   try {
-    app.parse(argc, argv);
+    if (argc == 4 && std::string(argv[2]) == "--resume") {
+      // `apb <command> --resume DIR`: the run's own command line, continued
+      std::vector<std::string> args = apb::tool::ResumeArguments(argv[1], argv[3]);
+      std::reverse(args.begin(), args.end());  // CLI11 consumes from the back
+      app.parse(args);
+    } else {
+      app.parse(argc, argv);
+    }
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   } catch (const apb::Error& e) {

@@ -22,7 +22,13 @@ void ProgressLine::Update(int64_t done, int64_t total, double elapsed, const std
   if (!tty_ && elapsed - last_log_ < log_seconds_ && done < total) return;
   last_log_ = elapsed;
   const double frac = total > 0 ? static_cast<double>(done) / total : 0.0;
-  const double eta = frac > 0 ? elapsed * (1 - frac) / frac : 0.0;
+  // ETA from the rate over the last minute: runs change speed (random start steps are cheap,
+  // a resumed run starts part-way)
+  recent_.emplace_back(elapsed, done);
+  while (recent_.size() > 2 && elapsed - recent_[1].first >= kRateWindowSeconds) recent_.pop_front();
+  const double window = elapsed - recent_.front().first;
+  const double rate = window > 0 ? (done - recent_.front().second) / window : 0.0;
+  const double eta = rate > 0 ? (total - done) / rate : 0.0;
   std::fprintf(stderr, "%s%lld/%lld (%3.0f%%)  %s elapsed  ETA %s  %s%s", tty_ ? "\r\033[K" : "",
                static_cast<long long>(done), static_cast<long long>(total), 100 * frac,
                FormatDuration(elapsed).c_str(), FormatDuration(eta).c_str(), detail.c_str(),

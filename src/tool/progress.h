@@ -3,14 +3,17 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <string>
+#include <utility>
 
 namespace apb::tool {
 
 class ProgressLine {
  public:
   explicit ProgressLine(double log_seconds = 10.0);
-  // done/total for the percentage and ETA; `detail` follows on the same line.
+  // done/total for the percentage, the ETA from the rate of the last minute; `detail` follows
+  // on the same line.
   void Update(int64_t done, int64_t total, double elapsed_seconds, const std::string& detail);
   void Finish();  // ends a rewritten line with a newline
 
@@ -18,6 +21,8 @@ class ProgressLine {
   bool tty_;
   double log_seconds_, last_log_ = -1e9;
   bool dirty_ = false;
+  static constexpr double kRateWindowSeconds = 60.0;
+  std::deque<std::pair<double, int64_t>> recent_;  // (elapsed, done) of recent updates
 };
 
 // "1h02m", "3m07s", "12s".

@@ -1,6 +1,9 @@
 #include "tool/run_flags.h"
 
+#include <filesystem>
 #include <string>
+
+#include "common/error.h"
 
 namespace apb::tool {
 
@@ -13,9 +16,25 @@ void AddRunFlags(CLI::App* cmd, const char* unit, RunFlags* f) {
   cmd->add_option("--eval-episodes", f->eval_episodes, "episodes" + per + " per evaluation");
   cmd->add_option("--batch", f->batch, "minibatch rows" + per);
   cmd->add_option("--threads", f->threads, "worker threads (0: all cores)");
+  cmd->add_option("--checkpoint-every", f->checkpoint_every,
+                  "steps between checkpoints to DIR/checkpoint.h5 (0: none; default 10000)");
+  cmd->add_option("--resume", f->resume,
+                  "continue the run in this directory from its checkpoint (alone: with the "
+                  "run's own command line)");
+}
+
+std::string RunDirectory(const std::string& out, const RunFlags& f) {
+  if (out.empty() && f.resume.empty()) throw Error("--out DIR is required (or --resume DIR)");
+  if (f.resume.empty()) return out;
+  if (!out.empty() && std::filesystem::weakly_canonical(out) !=
+                          std::filesystem::weakly_canonical(f.resume)) {
+    throw Error("--out " + out + " and --resume " + f.resume + " name different directories");
+  }
+  return f.resume;
 }
 
 void ApplyRunFlags(const CLI::App& cmd, const RunFlags& f, rl::Td3RunConfig* c) {
+  if (f.checkpoint_every < 0) throw Error("--checkpoint-every must be >= 0");
   auto given = [&](const char* flag) { return cmd.count(flag) > 0; };
   if (given("--steps")) c->steps = f.steps;
   if (given("--seed")) c->seed = f.seed;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
@@ -14,10 +15,15 @@ struct RunFlags {
   int64_t steps = 0, start_steps = 0, eval_every = 0;
   int eval_episodes = 0, batch = 0, threads = 0;
   uint64_t seed = 0;
+  int64_t checkpoint_every = 10000;  // steps between DIR/checkpoint.h5 writes; 0: none
+  std::string resume;                // a run directory to continue from its checkpoint
 };
 
 // `unit` names what a step counts for in the help ("learner", "task", "seed").
 void AddRunFlags(CLI::App* cmd, const char* unit, RunFlags* flags);
+
+// The run directory: --out, or the --resume directory (they must agree if both are given).
+std::string RunDirectory(const std::string& out, const RunFlags& flags);
 
 // Overrides the fields of *config whose flags were given on the command line.
 void ApplyRunFlags(const CLI::App& cmd, const RunFlags& flags, rl::Td3RunConfig* config);

@@ -5,9 +5,12 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "common/error.h"
+
 #include "rl/policy_file.h"
 #include "storage/curve_file.h"
 #include "storage/state_sample.h"
+#include "tool/invocation.h"
 #include "tool/progress.h"
 #include "tool/td3_options.h"
 
@@ -19,6 +22,7 @@ RunOutput::RunOutput(std::string dir, std::string command, const rl::Td3RunConfi
       policy_file_(std::move(policy_file)) {
   std::filesystem::create_directories(dir_);
   storage::WriteTextFileAtomically(dir_ + "/config.toml", toml_);
+  WriteInvocation(dir_);
   std::printf("%s", toml_.c_str());
   std::printf("# writing %s/{config.toml,curve.csv,curve.h5,%s}\n", dir_.c_str(),
               policy_file_.c_str());
@@ -90,8 +94,27 @@ void PrintFinalEvaluation(const rl::Td3Trainer& trainer) {
 
 }  // namespace
 
-void RunWithOutput(rl::Td3Trainer& trainer, const RunOutput& out) {
+void RunWithOutput(rl::Td3Trainer& trainer, const RunOutput& out, const RunFlags& flags) {
   const auto start = std::chrono::steady_clock::now();
+  const std::string checkpoint = out.checkpoint_path();
+  if (!flags.resume.empty()) {
+    if (!std::filesystem::exists(checkpoint)) {
+      throw Error("--resume " + flags.resume + ": no checkpoint " + checkpoint +
+                  " (the run wrote none yet, or ran with --checkpoint-every 0)");
+    }
+    trainer.LoadCheckpoint(checkpoint, out.run_description());
+    std::printf("# resumed from %s at step %lld\n", checkpoint.c_str(),
+                static_cast<long long>(trainer.step()));
+  }
+  if (flags.checkpoint_every > 0) {
+    trainer.set_checkpoint_hook(flags.checkpoint_every, [&] {
+      trainer.SaveCheckpoint(checkpoint, out.run_description());
+    });
+    std::printf("# checkpoint every %lld steps to %s (continue a stopped run with --resume %s)\n",
+                static_cast<long long>(flags.checkpoint_every), checkpoint.c_str(),
+                out.dir().c_str());
+  }
+  std::fflush(stdout);
   ProgressLine progress;
   trainer.Run(
       [&](const rl::Td3Progress& p) {

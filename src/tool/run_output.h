@@ -1,10 +1,12 @@
-// What every training command writes into its run directory: the resolved config (once), and
-// after every evaluation the curve (CSV and HDF5) and the actor (policy file).
+// What every training command writes into its run directory: the resolved config and the
+// command line (once), after every evaluation the curve (CSV and HDF5) and the actor (policy
+// file), and every K steps a checkpoint to resume from (DIR/checkpoint.h5).
 #pragma once
 
 #include <string>
 
 #include "rl/td3_trainer.h"
+#include "tool/run_flags.h"
 
 namespace apb::tool {
 
@@ -22,13 +24,17 @@ class RunOutput {
 
   const std::string& dir() const { return dir_; }
   const std::string& config_toml() const { return toml_; }
+  std::string checkpoint_path() const { return dir_ + "/checkpoint.h5"; }
+  // What a checkpoint must have been written by: the command and the resolved config.
+  std::string run_description() const { return "command = \"" + command_ + "\"\n" + toml_; }
 
  private:
   std::string dir_, command_, toml_, policy_file_;
 };
 
-// Runs the trainer to the end with a progress line, writing `out` after every evaluation and
-// the replay-state sample at the end, and prints the final evaluation.
-void RunWithOutput(rl::Td3Trainer& trainer, const RunOutput& out);
+// Runs the trainer to the end with a progress line, writing `out` after every evaluation, a
+// checkpoint every flags.checkpoint_every steps and the replay-state sample at the end, and
+// prints the final evaluation. With flags.resume, first loads out's checkpoint.
+void RunWithOutput(rl::Td3Trainer& trainer, const RunOutput& out, const RunFlags& flags);
 
 }  // namespace apb::tool

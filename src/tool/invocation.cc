@@ -1,0 +1,62 @@
+#include "tool/invocation.h"
+
+#include <filesystem>
+#include <fstream>
+#include <utility>
+
+#include "common/error.h"
+#include "storage/curve_file.h"
+
+namespace apb::tool {
+namespace {
+
+std::vector<std::string>& Recorded() {
+  static std::vector<std::string> args;
+  return args;
+}
+
+std::string CommandFile(const std::string& dir) { return dir + "/command.txt"; }
+
+}  // namespace
+
+void RecordInvocation(int argc, char** argv) { Recorded().assign(argv + 1, argv + argc); }
+
+void WriteInvocation(const std::string& dir) {
+  const auto& args = Recorded();
+  for (const std::string& a : args)
+    if (a == "--resume" || a.rfind("--resume=", 0) == 0) return;  // keep the run's first one
+  std::string text;
+  for (size_t i = 0; i < args.size(); ++i) {
+    if (args[i].find('\n') != std::string::npos)
+      throw Error("argument " + std::to_string(i + 1) + " holds a line break; cannot record it");
+    text += args[i] + "\n";
+  }
+  storage::WriteTextFileAtomically(CommandFile(dir), text);
+}
+
+std::vector<std::string> ResumeArguments(const std::string& command, const std::string& dir) {
+  const std::string path = CommandFile(dir);
+  if (!std::filesystem::exists(path))
+    throw Error("--resume " + dir + ": " + path + " not found (not a run directory?)");
+  std::ifstream in(path);
+  if (!in) throw Error("--resume " + dir + ": cannot read " + path);
+  std::vector<std::string> args;
+  for (std::string line; std::getline(in, line);) args.push_back(line);
+  if (args.empty()) throw Error("--resume " + dir + ": " + path + " is empty");
+  if (args[0] != command) {
+    throw Error("--resume " + dir + ": that run was made by 'apb " + args[0] + "', not 'apb " +
+                command + "'");
+  }
+  // the run continues where it is now, even if its directory was moved
+  std::vector<std::string> kept;
+  for (size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--out") ++i;
+    else if (args[i].rfind("--out=", 0) != 0) kept.push_back(args[i]);
+  }
+  args = std::move(kept);
+  args.push_back("--resume");
+  args.push_back(dir);
+  return args;
+}
+
+}  // namespace apb::tool

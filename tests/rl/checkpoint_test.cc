@@ -1,0 +1,183 @@
+// Td3Trainer checkpoints: a run killed after a checkpoint and resumed from it ends
+// bit-identical to the run that was never interrupted (networks, targets, Adam moments,
+// replay buffers, curve), for both exploration protocols, the block schedule with resets, a
+// shared backbone and a contact-rich family; bad checkpoints are refused with clear errors.
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "common/expect_error.h"
+#include "rl/td3_trainer.h"
+
+namespace apb::rl {
+namespace {
+
+struct Killed {};
+
+// Everything a finished run leaves behind, for bitwise comparison.
+struct Outcome {
+  std::vector<int64_t> curve_steps;
+  std::vector<double> curve_returns;
+  std::vector<float> actor, actor_target, critic, critic_target, actor_m, critic_v;
+  std::vector<float> replay_obs, replay_reward;
+  std::vector<int64_t> episodes;
+  std::vector<double> sigma;  // of the parameter noise, where used
+  int64_t updates = 0;
+  bool operator==(const Outcome&) const = default;
+};
+
+std::vector<float> Values(const nn::ParamSet& p) { return {p.values().begin(), p.values().end()}; }
+
+Outcome OutcomeOf(Td3Trainer& t) {
+  Outcome o;
+  for (const EvalPoint& p : t.curve()) {
+    o.curve_steps.push_back(p.step);
+    o.curve_returns.insert(o.curve_returns.end(), p.returns.begin(), p.returns.end());
+  }
+  o.actor = Values(t.td3().actor().params());
+  o.actor_target = Values(t.td3().actor_target().params());
+  o.critic = Values(t.td3().critic().params());
+  o.critic_target = Values(t.td3().critic_target().params());
+  o.actor_m = {t.td3().actor_adam().m().begin(), t.td3().actor_adam().m().end()};
+  o.critic_v = {t.td3().critic_adam().v().begin(), t.td3().critic_adam().v().end()};
+  for (int k = 0; k < t.replay().num_tasks(); ++k) {
+    const ReplayBuffer& b = t.replay().task(k);
+    o.replay_obs.insert(o.replay_obs.end(), b.obs().begin(), b.obs().end());
+    o.replay_reward.insert(o.replay_reward.end(), b.reward().begin(), b.reward().end());
+    o.episodes.push_back(t.episodes(k));
+    if (t.param_noise()) o.sigma.push_back(t.param_noise()->sigma(k));
+  }
+  o.updates = t.td3().num_updates();
+  return o;
+}
+
+std::string TempPath(const std::string& name) {
+  return (std::filesystem::temp_directory_path() /
+          (name + "-" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "-" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".h5"))
+      .string();
+}
+
+// Runs `config` with a checkpoint every `every` steps, kills it at `kill_at`, resumes a fresh
+// trainer from the last checkpoint and returns how the resumed run ends.
+Outcome KillAndResume(const Td3RunConfig& config, int64_t every, int64_t kill_at,
+                      const std::string& path) {
+  {
+    Td3Trainer doomed(config);
+    doomed.set_checkpoint_hook(every, [&] { doomed.SaveCheckpoint(path, "run"); });
+    EXPECT_THROW(doomed.Run(
+                     [&](const Td3Progress& p) {
+                       if (p.step >= kill_at) throw Killed{};
+                     },
+                     {}, /*progress_seconds=*/0.0),
+                 Killed);
+  }
+  Td3Trainer resumed(config);
+  resumed.LoadCheckpoint(path, "run");
+  EXPECT_EQ(resumed.step(), kill_at / every * every);
+  resumed.Run(nullptr);
+  std::filesystem::remove(path);
+  return OutcomeOf(resumed);
+}
+
+Outcome Uninterrupted(const Td3RunConfig& config) {
+  Td3Trainer t(config);
+  t.Run(nullptr);
+  return OutcomeOf(t);
+}
+
+Td3RunConfig PointReach() {
+  Td3RunConfig r;
+  r.family = "point-reach";
+  r.params = {0.5, 2.0};
+  r.steps = 600;
+  r.start_steps = 150;
+  r.eval_every = 200;
+  r.eval_episodes = 2;
+  r.buffer_size = 250;  // the rings wrap before the kill
+  r.seed = 4;
+  r.num_threads = 2;
+  r.td3.hidden = {16, 16};
+  r.td3.batch_size = 16;
+  return r;
+}
+
+TEST(CheckpointTest, ActionNoiseRunResumesBitIdentically) {
+  const Td3RunConfig r = PointReach();
+  EXPECT_EQ(KillAndResume(r, 100, 370, TempPath("action")), Uninterrupted(r));
+}
+
+TEST(CheckpointTest, ParamNoiseBlocksAndResetsResumeBitIdentically) {
+  Td3RunConfig r = PointReach();
+  r.explore = "param";
+  r.param_noise.sigma = 0.05;
+  r.param_noise.adaptive = true;
+  r.param_noise.adapt_every = 10;
+  r.reset.every_episodes = 3;
+  r.block_episodes = 2;  // 50-step episodes: blocks of 100 steps, then 40 updates
+  r.block_updates = 40;
+  // killed mid-block: the resumed run must finish that block exactly as the original did
+  EXPECT_EQ(KillAndResume(r, 130, 440, TempPath("param")), Uninterrupted(r));
+}
+
+TEST(CheckpointTest, SharedBackboneOnAContactRichFamilyResumesBitIdentically) {
+  Td3RunConfig r;
+  r.family = "ant-dir";
+  r.params = {0.3, 2.5, 4.0};
+  r.steps = 160;
+  r.start_steps = 60;
+  r.eval_every = 80;
+  r.eval_episodes = 1;
+  r.buffer_size = 1000;
+  r.seed = 9;
+  r.num_threads = 2;
+  r.td3.shared_backbone = true;
+  r.td3.hidden = {16, 16};
+  r.td3.batch_size = 8;
+  EXPECT_EQ(KillAndResume(r, 50, 120, TempPath("ant")), Uninterrupted(r));
+}
+
+TEST(CheckpointTest, RefusesAnotherRunAMissingFileAndCorruptData) {
+  const Td3RunConfig r = PointReach();
+  const std::string path = TempPath("bad");
+  Td3Trainer t(r);
+  t.SaveCheckpoint(path, "steps = 600\nseed = 4\n");
+  Td3Trainer other(r);
+  testing::ExpectErrorMentions([&] { other.LoadCheckpoint(path, "steps = 600\nseed = 5\n"); },
+                               "'seed = 4' in the checkpoint, 'seed = 5' now");
+  testing::ExpectErrorMentions([&] { other.LoadCheckpoint(path + ".none", "x"); },
+                               path + ".none not found");
+  Td3RunConfig three = r;
+  three.params = {0.5, 2.0, 1.0};
+  Td3Trainer bigger(three);
+  testing::ExpectErrorMentions(
+      [&] { bigger.LoadCheckpoint(path, "steps = 600\nseed = 4\n"); }, path);
+
+  // a crash in the middle of writing the next checkpoint leaves this one loadable
+  { std::ofstream(path + ".tmp") << "half a file"; }
+  Td3Trainer fine(r);
+  fine.LoadCheckpoint(path, "steps = 600\nseed = 4\n");
+
+  // overwritten blocks in the body of the file fail a checksum or a format check (one block
+  // could land in unused space; four cannot all miss the simulator and network data)
+  const auto size = std::filesystem::file_size(path);
+  {
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    const std::string junk(4096, '\x5a');
+    for (int tenth : {3, 5, 7, 9}) {
+      f.seekp(static_cast<std::streamoff>(size * tenth / 10));
+      f.write(junk.data(), static_cast<std::streamsize>(junk.size()));
+    }
+  }
+  Td3Trainer corrupt(r);
+  testing::ExpectErrorMentions([&] { corrupt.LoadCheckpoint(path, "steps = 600\nseed = 4\n"); },
+                               path);
+  std::filesystem::remove(path);
+  std::filesystem::remove(path + ".tmp");
+}
+
+}  // namespace
+}  // namespace apb::rl
