@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <sstream>
 
 #include "common/error.h"
 
@@ -27,6 +28,14 @@ RunOutput::RunOutput(std::string dir, std::string command, const rl::Td3RunConfi
   std::printf("# writing %s/{config.toml,curve.csv,curve.h5,%s}\n", dir_.c_str(),
               policy_file_.c_str());
   std::fflush(stdout);
+}
+
+std::string RunOutput::run_description() const {
+  std::istringstream in(toml_);
+  std::string description = "command = \"" + command_ + "\"\n";
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("threads =", 0) != 0) description += line + "\n";
+  return description;
 }
 
 void RunOutput::Write(rl::Td3Trainer& trainer) const {

@@ -25,8 +25,9 @@ class RunOutput {
   const std::string& dir() const { return dir_; }
   const std::string& config_toml() const { return toml_; }
   std::string checkpoint_path() const { return dir_ + "/checkpoint.h5"; }
-  // What a checkpoint must have been written by: the command and the resolved config.
-  std::string run_description() const { return "command = \"" + command_ + "\"\n" + toml_; }
+  // What a checkpoint must have been written by: the command and the resolved config, less
+  // the thread count (results are the same for any).
+  std::string run_description() const;
 
  private:
   std::string dir_, command_, toml_, policy_file_;

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# A training run killed with SIGKILL after a checkpoint and continued with
-# `apb td3 --resume DIR` ends with exactly the curve and policy of the same run never stopped.
+# A training run killed with SIGKILL after a checkpoint and continued with --resume ends with
+# exactly the curve and policy of the same run never stopped: resumed with the run's own
+# command line (`apb td3 --resume DIR`), and resumed with the flags given again but another
+# thread count. Bad resumes are refused with clear errors.
 #   resume_test.sh PATH_TO_APB
 set -euo pipefail
 apb="$1"
@@ -13,28 +15,32 @@ batch_size = 32
 TOML
 args=(td3 --preset "$work/small.toml" --family point-reach --param 1.0 --seeds 2 --steps 4000
       --start-steps 300 --eval-every 400 --checkpoint-every 400 --seed 3)
+fail() { echo "FAIL: $*"; exit 1; }
 
-"$apb" "${args[@]}" --out "$work/full" > "$work/full.log" 2>&1
+"$apb" "${args[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1
 
-"$apb" "${args[@]}" --out "$work/killed" > "$work/killed.log" 2>&1 &
-pid=$!
-for _ in $(seq 600); do
-  [[ -f "$work/killed/checkpoint.h5" ]] && break
-  sleep 0.05
-done
-kill -KILL "$pid" 2>/dev/null || true
-wait "$pid" 2>/dev/null || true
-[[ -f "$work/killed/checkpoint.h5" ]] || { echo "FAIL: no checkpoint was written"; exit 1; }
-if cmp -s "$work/full/curve.csv" "$work/killed/curve.csv"; then
-  echo "FAIL: the run finished before it could be killed; nothing was tested"; exit 1
-fi
+# starts the run in $1 and kills it once its first checkpoint exists
+start_and_kill() {
+  "$apb" "${args[@]}" --threads 2 --out "$1" > "$1.log" 2>&1 &
+  local pid=$!
+  for _ in $(seq 600); do
+    [[ -f "$1/checkpoint.h5" ]] && break
+    sleep 0.05
+  done
+  kill -KILL "$pid" 2>/dev/null || true
+  wait "$pid" 2>/dev/null || true
+  [[ -f "$1/checkpoint.h5" ]] || fail "no checkpoint was written in $1"
+  if cmp -s "$work/full/curve.csv" "$1/curve.csv"; then
+    fail "the run finished before it could be killed; nothing was tested"
+  fi
+}
 
-"$apb" td3 --resume "$work/killed" > "$work/resumed.log" 2>&1 || {
-  cat "$work/resumed.log"; echo "FAIL: resume failed"; exit 1; }
-grep -q "resumed from" "$work/resumed.log" || { echo "FAIL: resume did not load the checkpoint"; exit 1; }
-cmp "$work/full/curve.csv" "$work/killed/curve.csv" || {
-  diff "$work/full/curve.csv" "$work/killed/curve.csv" | head; echo "FAIL: curves differ"; exit 1; }
-/usr/bin/python3 - "$work/full/policy.h5" "$work/killed/policy.h5" <<'PY'
+# the resumed run in $1 must end exactly like the uninterrupted one
+same_as_full() {
+  grep -q "resumed from" "$1.resumed.log" || fail "resume in $1 did not load the checkpoint"
+  cmp "$work/full/curve.csv" "$1/curve.csv" || {
+    diff "$work/full/curve.csv" "$1/curve.csv" | head; fail "curves differ in $1"; }
+  /usr/bin/python3 - "$work/full/policy.h5" "$1/policy.h5" <<'PY'
 import sys
 import h5py
 import numpy as np
@@ -44,17 +50,30 @@ a.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else No
 assert names, "no datasets in the policy file"
 for n in names:
     if not np.array_equal(a[n][()], b[n][()]):
-        sys.exit(f"FAIL: policy dataset {n} differs")
-print(f"resume_test: {len(names)} policy datasets and the curve are identical")
+        sys.exit(f"FAIL: policy dataset {n} differs in {sys.argv[2]}")
+print(f"resume_test: {sys.argv[2]}: {len(names)} policy datasets and the curve are identical")
 PY
+}
 
-# bad resumes: a directory that is no run, and another command's run
-if "$apb" td3 --resume "$work/nothing" > "$work/bad.log" 2>&1; then echo "FAIL: resumed nothing"; exit 1; fi
-grep -q "command.txt not found" "$work/bad.log" || { cat "$work/bad.log"; exit 1; }
-if "$apb" meta-train --resume "$work/full" > "$work/bad.log" 2>&1; then echo "FAIL: wrong command"; exit 1; fi
-grep -q "made by 'apb td3'" "$work/bad.log" || { cat "$work/bad.log"; exit 1; }
-args[-1]=4  # another seed: not the run that wrote the checkpoint
-if "$apb" "${args[@]}" --resume "$work/full" > "$work/bad.log" 2>&1; then echo "FAIL: resumed another run"; exit 1; fi
-grep -q "different run configuration: 'seed = 3' in the checkpoint, 'seed = 4' now" "$work/bad.log" || {
-  cat "$work/bad.log"; exit 1; }
+start_and_kill "$work/a"
+"$apb" td3 --resume "$work/a" > "$work/a.resumed.log" 2>&1 || {
+  cat "$work/a.resumed.log"; fail "resume of $work/a failed"; }
+same_as_full "$work/a"
+
+start_and_kill "$work/b"
+"$apb" "${args[@]}" --threads 1 --resume "$work/b" > "$work/b.resumed.log" 2>&1 || {
+  cat "$work/b.resumed.log"; fail "resume of $work/b at 1 thread failed"; }
+same_as_full "$work/b"
+
+# bad resumes: a directory that is no run, another command's run, another configuration
+expect_refusal() {  # expect_refusal MESSAGE COMMAND...
+  local message="$1"; shift
+  if "$@" > "$work/bad.log" 2>&1; then fail "accepted: $*"; fi
+  grep -qF "$message" "$work/bad.log" || { cat "$work/bad.log"; fail "no '$message' in the error"; }
+}
+expect_refusal "command.txt not found" "$apb" td3 --resume "$work/nothing"
+expect_refusal "made by 'apb td3'" "$apb" meta-train --resume "$work/full"
+args[-1]=4
+expect_refusal "different run configuration: 'seed = 3' in the checkpoint, 'seed = 4' now" \
+  "$apb" "${args[@]}" --resume "$work/full"
 echo "resume_test: passed"
