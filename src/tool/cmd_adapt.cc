@@ -48,8 +48,8 @@ rl::Td3RunConfig AdaptDefaults() {
 
 rl::Td3RunConfig ResolveConfig(const AdaptFlags& f, CLI::App* cmd) {
   rl::Td3RunConfig c = AdaptDefaults();
-  if (!f.preset.empty()) {
-    Preset preset = Preset::Load(f.preset);
+  {
+    Preset preset = Preset::LoadWithOverrides(f.preset, f.run.sets, "adapt");
     ApplyTd3Preset(preset, &c, "adapt");
     preset.CheckAllKeysUsed({"meta_train"});
   }

@@ -29,8 +29,8 @@ void Run(const MetaTrainFlags& f, CLI::App* cmd) {
   config.family = "cheetah-vel";
   config.steps = 200000;
   config.start_steps = 10000;
-  if (!f.preset.empty()) {
-    Preset preset = Preset::Load(f.preset);
+  {
+    Preset preset = Preset::LoadWithOverrides(f.preset, f.run.sets, "meta_train");
     ApplyTd3Preset(preset, &config, "meta_train");
     preset.CheckAllKeysUsed({"adapt"});
   }

@@ -29,8 +29,8 @@ struct Td3Flags {
 
 void Run(const Td3Flags& f, CLI::App* cmd) {
   rl::Td3RunConfig config;
-  if (!f.preset.empty()) {
-    Preset preset = Preset::Load(f.preset);
+  {
+    Preset preset = Preset::LoadWithOverrides(f.preset, f.run.sets, "");
     ApplyTd3Preset(preset, &config);
     preset.CheckAllKeysUsed();
   }

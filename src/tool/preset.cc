@@ -53,6 +53,52 @@ Preset Preset::FromString(const std::string& text, const std::string& source) {
   }
 }
 
+Preset Preset::LoadWithOverrides(const std::string& name_or_path,
+                                 const std::vector<std::string>& assignments,
+                                 const std::string& section) {
+  Preset p = name_or_path.empty() ? FromString("", "(none)") : Load(name_or_path);
+  for (const std::string& a : assignments) p.Override(section, a);
+  if (!assignments.empty()) p.source_ += " with --set overrides";
+  return p;
+}
+
+void Preset::Override(const std::string& section, const std::string& assignment) {
+  auto fail = [&](const std::string& what) -> void {
+    throw Error("--set '" + assignment + "': " + what);
+  };
+  const size_t eq = assignment.find('=');
+  if (eq == std::string::npos) fail("expected key=value");
+  const std::string key = assignment.substr(0, eq), value = assignment.substr(eq + 1);
+  if (key.empty() || key.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_.") !=
+                         std::string::npos || key.front() == '.' || key.back() == '.') {
+    fail("the key must be a dotted name like td3.critic_lr");
+  }
+  if (value.empty()) fail("no value");
+  // a TOML value if it parses as one, else the text as a string (explore=param)
+  toml::table parsed;
+  try {
+    parsed = toml::parse("v = " + value);
+  } catch (const toml::parse_error&) {
+    parsed.insert_or_assign("v", value);
+  }
+  const std::string path = section.empty() ? key : section + "." + key;
+  toml::table* t = &table_;
+  size_t begin = 0;
+  while (true) {
+    const size_t dot = path.find('.', begin);
+    const std::string part = path.substr(begin, dot - begin);
+    if (dot == std::string::npos) {
+      t->insert_or_assign(part, *parsed.get("v"));
+      return;
+    }
+    toml::node* child = t->get(part);
+    if (child == nullptr) child = &t->insert_or_assign(part, toml::table{}).first->second;
+    if (!child->is_table()) fail("'" + path.substr(0, dot) + "' is a value, not a section");
+    t = child->as_table();
+    begin = dot + 1;
+  }
+}
+
 void Preset::Fail(const std::string& key, const std::string& what) const {
   throw Error("preset " + source_ + ": key '" + key + "': " + what);
 }

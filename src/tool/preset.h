@@ -17,6 +17,12 @@ class Preset {
   // `name_or_path`: a file path (contains '/' or ends in .toml) or a bundled preset name.
   static Preset Load(const std::string& name_or_path);
   static Preset FromString(const std::string& text, const std::string& source);
+  // A preset (or none, if `name_or_path` is empty) with command-line overrides applied: each
+  // of `assignments` is "key=value" (dotted key, relative to `section`; value a TOML value,
+  // or a bare word taken as a string), e.g. "td3.critic_lr=0.05", "explore=param".
+  static Preset LoadWithOverrides(const std::string& name_or_path,
+                                  const std::vector<std::string>& assignments,
+                                  const std::string& section);
 
   // If `key` (dotted: "td3.batch_size") is present, converts it into *out; a wrong type or a
   // value out of the type's range throws.
@@ -39,6 +45,7 @@ class Preset {
   Preset(toml::table table, std::string source)
       : table_(std::move(table)), source_(std::move(source)) {}
   const toml::node* Find(const std::string& key);
+  void Override(const std::string& section, const std::string& assignment);
   [[noreturn]] void Fail(const std::string& key, const std::string& what) const;
 
   toml::table table_;

@@ -16,6 +16,9 @@ void AddRunFlags(CLI::App* cmd, const char* unit, RunFlags* f) {
   cmd->add_option("--eval-episodes", f->eval_episodes, "episodes" + per + " per evaluation");
   cmd->add_option("--batch", f->batch, "minibatch rows" + per);
   cmd->add_option("--threads", f->threads, "worker threads (0: all cores)");
+  cmd->add_option("--set", f->sets,
+                  "override a preset key, as in the preset's section: --set td3.critic_lr=0.05 "
+                  "(repeatable)");
   cmd->add_option("--checkpoint-every", f->checkpoint_every,
                   "steps between checkpoints to DIR/checkpoint.h5 (0: none; default 10000)");
   cmd->add_option("--resume", f->resume,

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -17,6 +18,7 @@ struct RunFlags {
   uint64_t seed = 0;
   int64_t checkpoint_every = 10000;  // steps between DIR/checkpoint.h5 writes; 0: none
   std::string resume;                // a run directory to continue from its checkpoint
+  std::vector<std::string> sets;     // --set key=value preset overrides
 };
 
 // `unit` names what a step counts for in the help ("learner", "task", "seed").

@@ -129,5 +129,43 @@ TEST(PresetTest, AnotherCommandsSectionIsIgnoredButTyposAreNot) {
   ExpectErrorMentions([&] { p.CheckAllKeysUsed({"adapt"}); }, "unknown key(s): adpat.x");
 }
 
+TEST(PresetTest, CommandLineOverridesReplaceAndAddKeysInTheCommandsSection) {
+  // over a bundled preset: [adapt] values replaced, a bare word taken as a string
+  Preset p = Preset::LoadWithOverrides(
+      "cheetah-vel", {"td3.critic_lr=0.05", "explore=action", "params=[1.5, -1.5]"}, "adapt");
+  rl::Td3RunConfig c;
+  ApplyTd3Preset(p, &c, "adapt");
+  p.CheckAllKeysUsed({"meta_train"});
+  EXPECT_FLOAT_EQ(c.td3.critic_lr, 0.05f);
+  EXPECT_EQ(c.explore, "action");
+  EXPECT_EQ(c.params, (std::vector<double>{1.5, -1.5}));
+  EXPECT_EQ(c.steps, 50000);  // the preset's own value stays
+
+  // without a preset, sections are created as needed
+  Preset q = Preset::LoadWithOverrides("", {"td3.batch_size=64", "steps=123"}, "");
+  rl::Td3RunConfig d;
+  ApplyTd3Preset(q, &d);
+  q.CheckAllKeysUsed();
+  EXPECT_EQ(d.td3.batch_size, 64);
+  EXPECT_EQ(d.steps, 123);
+}
+
+TEST(PresetTest, BadOverridesAreRejectedNamingTheAssignment) {
+  ExpectErrorMentions([] { Preset::LoadWithOverrides("", {"steps"}, ""); },
+                      "--set 'steps': expected key=value");
+  ExpectErrorMentions([] { Preset::LoadWithOverrides("", {"Steps!=3"}, ""); }, "dotted name");
+  ExpectErrorMentions([] { Preset::LoadWithOverrides("", {"steps="}, ""); }, "no value");
+  ExpectErrorMentions([] { Preset::LoadWithOverrides("", {"steps=3", "steps.x=1"}, ""); },
+                      "'steps' is a value, not a section");
+  // a typo survives parsing but no command reads it
+  Preset p = Preset::LoadWithOverrides("", {"td3.critc_lr=0.05"}, "");
+  rl::Td3RunConfig c;
+  ApplyTd3Preset(p, &c);
+  ExpectErrorMentions([&] { p.CheckAllKeysUsed(); }, "td3.critc_lr");
+  // a value of the wrong type
+  Preset w = Preset::LoadWithOverrides("", {"steps=many"}, "");
+  ExpectErrorMentions([&] { ApplyTd3Preset(w, &c); }, "'steps': expected an integer");
+}
+
 }  // namespace
 }  // namespace apb::tool
