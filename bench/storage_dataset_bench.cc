@@ -1,6 +1,7 @@
 // Dataset write/read throughput for 1 M transitions (obs 17, act 6) per layout choice, and the
 // cost of --dump on a 30-learner TD3 run's simulation (random actions, so nothing but
 // stepping and dumping is timed; the baseline is the same run without the sink).
+#include <cmath>
 #include <filesystem>
 #include <string>
 
@@ -15,40 +16,47 @@ namespace apb {
 namespace {
 
 constexpr int64_t kRows = 1'000'000, kObs = 17, kAct = 6, kBlock = 1000;
-const char* kLayouts[] = {"plain", "plain-nocrc", "gzip1", "shuffle-gzip1", "shuffle-gzip4"};
+const char* kLayouts[] = {"none",          "none+fletcher32",
+                          "gzip1",         "gzip1+fletcher32",
+                          "shuffle-gzip1", "shuffle-gzip1+fletcher32",
+                          "shuffle-gzip4", "shuffle-gzip4+fletcher32"};
 
-storage::DatasetOptions Layout(int i) {
-  const std::string l = kLayouts[i];
-  if (l == "plain") return {};
-  if (l == "plain-nocrc") {
-    storage::DatasetOptions o;
-    o.append.fletcher32 = false;
-    return o;
-  }
-  return storage::DatasetOptions::FromCompression(l);
-}
-
-// One block of kBlock rows, reused: (kBlock x kObs) etc.; smooth values like real observations.
-struct Block {
+// kRows distinct transitions, so compressed sizes are honest: observations are per-column
+// random walks (smooth in time like real states), actions tanh of normals, rewards normal,
+// episodes of 200 rows ending in a timeout. (kRows x kObs) etc.
+struct Data {
   std::vector<float> obs, next_obs, act, rew;
   std::vector<uint8_t> term, trunc;
-  Block() : obs(kBlock * kObs), next_obs(kBlock * kObs), act(kBlock * kAct), rew(kBlock),
-            term(kBlock), trunc(kBlock) {
+  Data() : obs(kRows * kObs), next_obs(kRows * kObs), act(kRows * kAct), rew(kRows),
+           term(kRows), trunc(kRows) {
     Rng rng(1);
-    for (auto* v : {&obs, &next_obs, &act, &rew})
-      for (float& x : *v) x = static_cast<float>(rng.Normal());
-    for (int64_t r = 199; r < kBlock; r += 200) trunc[r] = 1;
+    std::vector<float> s(kObs);
+    for (int64_t r = 0; r < kRows; ++r) {
+      for (int64_t j = 0; j < kObs; ++j) {
+        obs[r * kObs + j] = s[j];
+        s[j] = 0.99f * s[j] + 0.1f * static_cast<float>(rng.Normal());
+        next_obs[r * kObs + j] = s[j];
+      }
+      for (int64_t j = 0; j < kAct; ++j)
+        act[r * kAct + j] = std::tanh(static_cast<float>(rng.Normal()));
+      rew[r] = static_cast<float>(rng.Normal());
+      trunc[r] = r % 200 == 199;
+    }
   }
 };
 
 std::string PathOf(int i) { return "/tmp/apb_bench_" + std::string(kLayouts[i]) + ".h5"; }
 
+// Adds the data in blocks of kBlock rows, as a collector would.
 void WriteFile(int layout) {
-  static const Block b;
+  static const Data d;
   storage::DatasetInfo info{"halfcheetah", 0.0, 0, "bench", 200, APB_VERSION, kObs, kAct};
-  auto w = storage::DatasetWriter::Create(PathOf(layout), info, Layout(layout));
+  auto w = storage::DatasetWriter::Create(PathOf(layout), info,
+                                          storage::DatasetOptions::FromLayout(kLayouts[layout]));
   for (int64_t r = 0; r < kRows; r += kBlock)
-    w->Add(b.obs, b.act, b.rew, b.next_obs, b.term, b.trunc, kBlock);
+    w->Add({d.obs.data() + r * kObs, kBlock * kObs}, {d.act.data() + r * kAct, kBlock * kAct},
+           {d.rew.data() + r, kBlock}, {d.next_obs.data() + r * kObs, kBlock * kObs},
+           {d.term.data() + r, kBlock}, {d.trunc.data() + r, kBlock}, kBlock);
   w->Close();
 }
 
@@ -95,9 +103,30 @@ void BM_Td3Dump(benchmark::State& state) {
   state.SetLabel(dump ? "with --dump" : "no dump");
 }
 
-BENCHMARK(BM_Write)->DenseRange(0, 4)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_Read)->DenseRange(0, 4)->Unit(benchmark::kMillisecond)->Iterations(3);
+// The dump side alone of the docs' --dump measurement (30 learners, 4000 steps, one row per
+// learner per step), construction to Close; arg: layout index.
+void BM_Dumper(benchmark::State& state) {
+  const int layout = static_cast<int>(state.range(0));
+  constexpr int kLearners = 30, kSteps = 4000;
+  const std::vector<double> params(kLearners, 1.0);
+  const std::vector<float> obs(kLearners * kObs, 0.5f), act(kLearners * kAct, 0.1f),
+      rew(kLearners, 1.0f);
+  const std::vector<uint8_t> term(kLearners), trunc(kLearners);
+  for (auto _ : state) {
+    rl::TransitionDumper d("/tmp/apb_bench_dumper.h5", "cheetah-vel", params, 0, kObs, kAct, 200,
+                           storage::DatasetOptions::FromLayout(kLayouts[layout]));
+    for (int t = 0; t < kSteps; ++t)
+      d.Add({t + 1, kLearners, int(kObs), int(kAct), obs, act, rew, obs, term, trunc});
+    d.Close();
+  }
+  state.SetItemsProcessed(state.iterations() * kLearners * kSteps);
+  state.SetLabel(kLayouts[layout]);
+}
+
+BENCHMARK(BM_Write)->DenseRange(0, 7)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Read)->DenseRange(0, 7)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_Td3Dump)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Dumper)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(5);
 
 }  // namespace
 }  // namespace apb

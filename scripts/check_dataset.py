@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """Reads an apb dataset with h5py exactly as a D4RL user would and checks the documented
-layout (docs/datasets.md): keys, dtypes, shapes, attributes, episode starts.
+layout (docs/datasets.md): keys, dtypes, shapes, attributes, each dataset's filters against the
+`layout` attribute, episode starts.
 
 usage: /usr/bin/python3 scripts/check_dataset.py FILE [N OBS_DIM ACT_DIM]
 Exit 0: the file matches; 1: it does not (reason on stderr); 2: usage; 3: h5py/numpy missing.
@@ -18,12 +19,26 @@ KEYS = {"observations", "next_observations", "actions", "rewards", "terminals", 
         "episode_starts"}
 ATTRS = {"format", "format_version", "task_family", "task_param", "seed", "policy_source",
          "horizon", "code_version", "obs_dim", "act_dim", "num_transitions", "num_episodes",
-         "complete"}
+         "complete", "layout"}
 
 
 def fail(msg):
     print(f"check_dataset: {sys.argv[1]}: {msg}", file=sys.stderr)
     sys.exit(1)
+
+
+def filters(d):
+    """The layout name (DatasetOptions::Layout) of dataset d's filters, as h5py sees them."""
+    name = "none"
+    if d.compression == "gzip":
+        name = ("shuffle-" if d.shuffle else "") + f"gzip{d.compression_opts}"
+    elif d.compression is not None or d.shuffle:
+        name = f"unsupported({d.compression}, shuffle={d.shuffle})"
+    return name + "+fletcher32" if d.fletcher32 else name
+
+
+def text(a):
+    return a.decode() if isinstance(a, bytes) else str(a)
 
 
 def main():
@@ -44,11 +59,16 @@ def main():
                 "actions": (np.float32, (n, da)), "rewards": (np.float32, (n,)),
                 "terminals": (np.bool_, (n,)), "timeouts": (np.bool_, (n,)),
                 "episode_starts": (np.int64, (int(f.attrs["num_episodes"]),))}
+        layout = text(f.attrs["layout"])
         for key, (dtype, shape) in want.items():
             d = f[key]
             if d.dtype != dtype or d.shape != shape:
                 fail(f"'{key}': {d.dtype} {d.shape}, expected {np.dtype(dtype)} {shape}")
-        if f.attrs["format"] not in (b"apb-dataset", "apb-dataset") or int(f.attrs["complete"]) != 1:
+            if d.chunks is None or d.maxshape[0] is not None:
+                fail(f"'{key}': not chunked and extendible")
+            if filters(d) != layout:
+                fail(f"'{key}': filters {filters(d)}, but attribute 'layout' is {layout}")
+        if text(f.attrs["format"]) != "apb-dataset" or int(f.attrs["complete"]) != 1:
             fail("not a complete apb-dataset")
         ends = np.logical_or(f["terminals"][:], f["timeouts"][:])
         starts = np.concatenate([[0], np.nonzero(ends[:-1])[0] + 1]) if n else np.zeros(0)
@@ -57,7 +77,7 @@ def main():
         for key in ("observations", "next_observations", "actions", "rewards"):
             if not np.all(np.isfinite(f[key][:])):
                 fail(f"'{key}' has non-finite values")
-    print(f"check_dataset: {sys.argv[1]}: ok ({n} transitions)")
+    print(f"check_dataset: {sys.argv[1]}: ok ({n} transitions, layout {layout})")
 
 
 main()

@@ -44,15 +44,20 @@ struct Dataset {
   std::vector<uint8_t> terminals;        // (N) 0/1: the episode ended in a terminal state
   std::vector<uint8_t> timeouts;         // (N) 0/1: the episode was cut (time limit)
   std::vector<int64_t> episode_starts;   // (E) first row of each episode, increasing from 0
+  std::string layout;  // DatasetOptions::Layout() of the file; "" if written before it was recorded
   int64_t size() const { return static_cast<int64_t>(rewards.size()); }
 };
 
-// Compression and chunking of the written datasets (measured in docs/benchmarks.md).
+// Layout of the written datasets: 16384-row chunks, optional compression, optional Fletcher-32
+// checksum per chunk (measured in docs/benchmarks.md). Named "<compression>[+fletcher32]" with
+// compression one of none, gzip1..gzip9, shuffle-gzip1..shuffle-gzip9; the name is stored in the
+// file attribute `layout` and checked against the datasets' filters on read.
 struct DatasetOptions {
-  h5::AppendOptions append;
-  // Parses "none", "gzip1".."gzip9", "shuffle-gzip1".."shuffle-gzip9"; throws naming `flag`.
-  static DatasetOptions FromCompression(const std::string& compression,
-                                        const std::string& flag = "--compression");
+  h5::AppendOptions append;  // default: uncompressed, no checksum
+  // Parses a layout name; throws naming `flag` for anything else.
+  static DatasetOptions FromLayout(const std::string& layout,
+                                   const std::string& flag = "--compression");
+  std::string Layout() const;  // the name FromLayout parses
 };
 
 class DatasetWriter {
@@ -91,7 +96,7 @@ class DatasetWriter {
       timeout_ds_, starts_ds_;
   int64_t chunk_rows_, committed_ = 0, buffered_ = 0, episodes_ = 0;
   bool episode_open_ = false, closed_ = false;
-  // buffers of chunk_rows_ rows
+  // rows not yet written, at most chunk_rows_ (capacity reserved once)
   std::vector<float> obs_, next_obs_;        // (chunk_rows x obs_dim)
   std::vector<float> action_;                // (chunk_rows x act_dim)
   std::vector<float> reward_;                // (chunk_rows)

@@ -1,5 +1,6 @@
-// ReadDataset: every key, dtype, shape and length checked against the attributes, and the
-// episode starts against the terminal/timeout flags; errors name the file and the key.
+// ReadDataset: every key, dtype, shape and length checked against the attributes, every
+// dataset's filters against the `layout` attribute, and the episode starts against the
+// terminal/timeout flags; errors name the file and the key.
 #include <vector>
 
 #include "common/error.h"
@@ -39,6 +40,26 @@ void CheckEpisodeStarts(const h5::File& f, const Dataset& d) {
   for (int64_t r = 0; r < n; ++r)
     if (d.terminals[r] && d.timeouts[r])
       f.Fail("terminals", "row " + std::to_string(r) + " is both terminal and timeout");
+}
+
+// The file's `layout` attribute, after checking that every dataset has exactly its filters;
+// "" for a file written before the attribute existed (its filters are whatever HDF5 finds).
+std::string CheckLayout(const h5::File& f) {
+  if (H5Aexists_by_name(f.id(), "/", "layout", H5P_DEFAULT) <= 0) return "";
+  const std::string layout = f.ReadStringAttribute("/", "layout");
+  const DatasetOptions want =
+      DatasetOptions::FromLayout(layout, "hdf5: " + f.path() + ": attribute 'layout'");
+  for (const char* key : {"observations", "next_observations", "actions", "rewards", "terminals",
+                          "timeouts", "episode_starts"}) {
+    DatasetOptions got;
+    got.append = h5::DatasetFilters(f, key);
+    if (got.append.shuffle != want.append.shuffle ||
+        got.append.deflate_level != want.append.deflate_level ||
+        got.append.fletcher32 != want.append.fletcher32)
+      f.Fail(key, "filters '" + got.Layout() + "' differ from attribute 'layout' = '" + layout +
+                      "'");
+  }
+  return layout;
 }
 
 }  // namespace
@@ -84,6 +105,7 @@ Dataset ReadDataset(const std::string& path) {
   ReadChecked(f, "timeouts", DType::kBool, {n}, &d.timeouts);
   ReadChecked(f, "episode_starts", DType::kInt64, {e}, &d.episode_starts);
   CheckEpisodeStarts(f, d);
+  d.layout = CheckLayout(f);
   return d;
 }
 

@@ -24,20 +24,34 @@ void WriteInfo(const DatasetInfo& info, h5::File& f) {
 
 }  // namespace
 
-DatasetOptions DatasetOptions::FromCompression(const std::string& c, const std::string& flag) {
+DatasetOptions DatasetOptions::FromLayout(const std::string& layout, const std::string& flag) {
   DatasetOptions o;
-  std::string rest = c;
+  std::string rest = layout;
+  const std::string checksum = "+fletcher32";
+  if (rest.size() > checksum.size() && rest.ends_with(checksum)) {
+    o.append.fletcher32 = true;
+    rest.resize(rest.size() - checksum.size());
+  }
   if (rest == "none") return o;
-  if (rest.rfind("shuffle-", 0) == 0) {
+  if (rest.starts_with("shuffle-")) {
     o.append.shuffle = true;
     rest = rest.substr(8);
   }
-  if (rest.size() == 5 && rest.rfind("gzip", 0) == 0 && rest[4] >= '1' && rest[4] <= '9') {
+  if (rest.size() == 5 && rest.starts_with("gzip") && rest[4] >= '1' && rest[4] <= '9') {
     o.append.deflate_level = rest[4] - '0';
     return o;
   }
-  throw Error(flag + ": unknown compression '" + c +
-              "' (none, gzip1..gzip9, shuffle-gzip1..shuffle-gzip9)");
+  throw Error(flag + ": unknown layout '" + layout +
+              "' (none, gzip1..gzip9 or shuffle-gzip1..shuffle-gzip9, each optionally "
+              "followed by +fletcher32)");
+}
+
+std::string DatasetOptions::Layout() const {
+  std::string name = append.deflate_level == 0
+                         ? "none"
+                         : std::string(append.shuffle ? "shuffle-" : "") + "gzip" +
+                               std::to_string(append.deflate_level);
+  return append.fletcher32 ? name + "+fletcher32" : name;
 }
 
 DatasetWriter::DatasetWriter(std::string path, DatasetInfo info, h5::File file,
@@ -46,14 +60,17 @@ DatasetWriter::DatasetWriter(std::string path, DatasetInfo info, h5::File file,
       partial_(path_ + ".partial"),
       info_(std::move(info)),
       file_(std::move(file)),
-      chunk_rows_(chunk_rows),
-      obs_(chunk_rows * info_.obs_dim),
-      next_obs_(chunk_rows * info_.obs_dim),
-      action_(chunk_rows * info_.act_dim),
-      reward_(chunk_rows),
-      terminal_(chunk_rows),
-      timeout_(chunk_rows),
-      starts_(chunk_rows) {}
+      chunk_rows_(chunk_rows) {
+  // reserved, not sized: a short run (thirty --dump files of a few thousand rows) touches only
+  // the memory it fills, not a whole chunk per file
+  obs_.reserve(chunk_rows * info_.obs_dim);
+  next_obs_.reserve(chunk_rows * info_.obs_dim);
+  action_.reserve(chunk_rows * info_.act_dim);
+  reward_.reserve(chunk_rows);
+  terminal_.reserve(chunk_rows);
+  timeout_.reserve(chunk_rows);
+  starts_.reserve(chunk_rows);
+}
 
 DatasetWriter::~DatasetWriter() = default;
 
@@ -77,8 +94,13 @@ std::unique_ptr<DatasetWriter> DatasetWriter::Create(const std::string& path,
                                                      const DatasetOptions& options) {
   if (info.obs_dim <= 0 || info.act_dim <= 0)
     throw Error("dataset: " + path + ": obs_dim and act_dim must be positive");
+  if (options.append.chunk_rows < 1)
+    throw Error("dataset: " + path + ": chunk_rows must be >= 1");
+  if (options.append.shuffle && options.append.deflate_level == 0)
+    throw Error("dataset: " + path + ": shuffle without gzip is not a layout");
   h5::File f = h5::File::Create(path + ".partial");
   WriteInfo(info, f);
+  f.WriteAttribute("/", "layout", options.Layout());
   f.WriteAttribute("/", "num_transitions", int64_t{0});
   f.WriteAttribute("/", "num_episodes", int64_t{0});
   f.WriteAttribute("/", "complete", int64_t{0});
@@ -97,7 +119,10 @@ std::unique_ptr<DatasetWriter> DatasetWriter::Append(const std::string& path) {
   if (ec) throw Error("dataset: cannot copy " + path + " to " + partial + ": " + ec.message());
   h5::File f = h5::File::OpenReadWrite(partial);
   h5::SetIntAttribute(f, "/", "complete", 0);
-  std::unique_ptr<DatasetWriter> w(new DatasetWriter(path, old.info, std::move(f), 16384));
+  // buffer whole chunks of the file's own chunking
+  const int64_t chunk_rows =
+      std::max<int64_t>(1, h5::DatasetFilters(f, "observations").chunk_rows);
+  std::unique_ptr<DatasetWriter> w(new DatasetWriter(path, old.info, std::move(f), chunk_rows));
   w->OpenDatasets(false, {});
   w->committed_ = old.size();
   w->episodes_ = static_cast<int64_t>(old.episode_starts.size());
@@ -121,16 +146,19 @@ void DatasetWriter::Add(std::span<const float> obs, std::span<const float> actio
                 std::to_string(rows) + " rows");
   for (int64_t done = 0; done < rows;) {
     const int64_t n = std::min(rows - done, chunk_rows_ - buffered_);
-    const int64_t b = buffered_;
-    std::copy_n(obs.data() + done * ds, n * ds, obs_.data() + b * ds);
-    std::copy_n(next_obs.data() + done * ds, n * ds, next_obs_.data() + b * ds);
-    std::copy_n(action.data() + done * da, n * da, action_.data() + b * da);
-    std::copy_n(reward.data() + done, n, reward_.data() + b);
-    for (int64_t r = 0; r < n; ++r) {
-      terminal_[b + r] = terminal[done + r] != 0;
-      timeout_[b + r] = timeout[done + r] != 0;
-      if (!episode_open_) starts_[episodes_++ - starts_ds_.rows()] = committed_ + b + r;
-      episode_open_ = !terminal_[b + r] && !timeout_[b + r];
+    obs_.insert(obs_.end(), obs.data() + done * ds, obs.data() + (done + n) * ds);
+    next_obs_.insert(next_obs_.end(), next_obs.data() + done * ds,
+                     next_obs.data() + (done + n) * ds);
+    action_.insert(action_.end(), action.data() + done * da, action.data() + (done + n) * da);
+    reward_.insert(reward_.end(), reward.data() + done, reward.data() + done + n);
+    for (int64_t r = done; r < done + n; ++r) {
+      terminal_.push_back(terminal[r] != 0);
+      timeout_.push_back(timeout[r] != 0);
+      if (!episode_open_) {
+        starts_.push_back(committed_ + buffered_ + r - done);
+        ++episodes_;
+      }
+      episode_open_ = !terminal_.back() && !timeout_.back();
     }
     buffered_ += n;
     done += n;
@@ -138,6 +166,7 @@ void DatasetWriter::Add(std::span<const float> obs, std::span<const float> actio
   }
 }
 
+// Capacities stay reserved (clear keeps them), so Add never allocates.
 void DatasetWriter::WriteBuffered() {
   obs_ds_.Append(obs_.data(), buffered_);
   next_obs_ds_.Append(next_obs_.data(), buffered_);
@@ -145,7 +174,10 @@ void DatasetWriter::WriteBuffered() {
   reward_ds_.Append(reward_.data(), buffered_);
   terminal_ds_.Append(terminal_.data(), buffered_);
   timeout_ds_.Append(timeout_.data(), buffered_);
-  starts_ds_.Append(starts_.data(), episodes_ - starts_ds_.rows());
+  starts_ds_.Append(starts_.data(), static_cast<int64_t>(starts_.size()));
+  for (auto* v : {&obs_, &next_obs_, &action_, &reward_}) v->clear();
+  for (auto* v : {&terminal_, &timeout_}) v->clear();
+  starts_.clear();
   committed_ += buffered_;
   buffered_ = 0;
 }

@@ -147,6 +147,37 @@ DType DatasetDType(const File& file, const std::string& name) {
   return Classify(type.get());
 }
 
+AppendOptions DatasetFilters(const File& file, const std::string& name) {
+  Id ds = OpenDs(file, name);
+  Id plist(H5Dget_create_plist(ds.get()), H5Pclose);
+  if (!plist.valid()) file.Fail(name, "cannot read the dataset's creation properties");
+  AppendOptions o;
+  o.chunk_rows = 0;
+  hsize_t chunk[H5S_MAX_RANK] = {};
+  if (H5Pget_layout(plist.get()) == H5D_CHUNKED &&
+      H5Pget_chunk(plist.get(), H5S_MAX_RANK, chunk) > 0)
+    o.chunk_rows = static_cast<int64_t>(chunk[0]);
+  const int n = H5Pget_nfilters(plist.get());
+  for (int i = 0; i < n; ++i) {
+    unsigned flags = 0, cd[8] = {};
+    size_t cd_count = 8;
+    char filter_name[64] = {};
+    const H5Z_filter_t id = H5Pget_filter2(plist.get(), static_cast<unsigned>(i), &flags,
+                                           &cd_count, cd, sizeof filter_name, filter_name,
+                                           nullptr);
+    if (id == H5Z_FILTER_SHUFFLE) {
+      o.shuffle = true;
+    } else if (id == H5Z_FILTER_DEFLATE && cd_count >= 1) {
+      o.deflate_level = static_cast<int>(cd[0]);
+    } else if (id == H5Z_FILTER_FLETCHER32) {
+      o.fletcher32 = true;
+    } else {
+      file.Fail(name, "unsupported filter " + std::to_string(id) + " '" + filter_name + "'");
+    }
+  }
+  return o;
+}
+
 void ReadRaw(const File& file, const std::string& name, DType type, void* out) {
   Id ds = OpenDs(file, name);
   Id mem = MakeType(type);

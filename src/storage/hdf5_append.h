@@ -1,7 +1,7 @@
 // HDF5 pieces that hdf5.h does not wrap: extendible (chunked, unlimited) datasets that grow
-// by appending rows, optional shuffle + deflate compression, a bool type that h5py reads as
-// numpy bool, double attributes, overwriting attributes, and dtype inspection. Errors throw
-// apb::Error through File::Fail, naming the file and the dataset.
+// by appending rows, optional shuffle + deflate compression and Fletcher-32 checksum, a bool
+// type that h5py reads as numpy bool, double attributes, overwriting attributes, and dtype and
+// filter inspection. Errors throw apb::Error through File::Fail, naming the file and dataset.
 #pragma once
 
 #include <cstdint>
@@ -22,7 +22,7 @@ struct AppendOptions {
   int64_t chunk_rows = 16384;  // rows per chunk (and per buffered write)
   int deflate_level = 0;       // 0: no compression; 1..9: gzip level
   bool shuffle = false;        // byte shuffle before deflate (helps floats)
-  bool fletcher32 = true;      // per-chunk checksum: corrupt bytes fail on read
+  bool fletcher32 = false;     // per-chunk checksum: flipped bytes fail on read (~130 MiB/s)
 };
 
 // A dataset of shape (rows) or (rows x cols) whose first dimension grows without limit.
@@ -55,6 +55,9 @@ class AppendableDataset {
 
 // The element type of dataset `name` (kOther for anything else); throws if it is missing.
 DType DatasetDType(const File& file, const std::string& name);
+// The filters of dataset `name` as AppendOptions (chunk_rows: its chunk's first dimension, 0 if
+// not chunked); throws naming the dataset for a filter other than shuffle, deflate, Fletcher-32.
+AppendOptions DatasetFilters(const File& file, const std::string& name);
 // Reads a whole dataset of the given type into out (prod(shape) elements of DTypeBytes).
 void ReadRaw(const File& file, const std::string& name, DType type, void* out);
 

@@ -33,6 +33,7 @@ void WriteEpisode(const Dataset& d, int64_t index, int64_t begin, int64_t end, h
   const int64_t t = end - begin, ds = d.info.obs_dim, da = d.info.act_dim;
   h5::AppendOptions o;
   o.chunk_rows = std::max<int64_t>(1, t + 1);
+  o.fletcher32 = true;  // a one-off export: integrity is worth its cost here
   using h5::DType;
   auto obs = h5::AppendableDataset::Create(f, g + "/observations", DType::kFloat32, ds, o);
   obs.Append(d.observations.data() + begin * ds, t);

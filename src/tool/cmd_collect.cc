@@ -1,5 +1,6 @@
 // apb collect: rolls a trained policy (DIR/policy.h5 of `apb td3`) out on the batched
 // simulator and writes a transition dataset (docs/datasets.md).
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -15,6 +16,7 @@ namespace {
 
 struct CollectFlags {
   std::string policy, family, out, compression = "none";
+  bool checksum = false;
   double param = 0.0;
   int learner = 0;
   rl::CollectConfig config;
@@ -32,7 +34,10 @@ void Run(CollectFlags& f, CLI::App* cmd) {
   c.param = cmd->count("--param") ? f.param : loaded.info.params.at(f.learner);
   c.policy_source = f.policy + " learner " + std::to_string(f.learner);
   c.Validate();
-  const storage::DatasetOptions options = storage::DatasetOptions::FromCompression(f.compression);
+  storage::DatasetOptions options = storage::DatasetOptions::FromLayout(
+      f.compression + (f.checksum ? "+fletcher32" : ""), "--compression");
+  // no chunk larger than the file: HDF5 writes a partial chunk whole
+  options.append.chunk_rows = std::min<int64_t>(options.append.chunk_rows, c.transitions);
   storage::DatasetInfo info{c.family, c.param, c.seed, c.policy_source, c.horizon, APB_VERSION,
                             loaded.info.config.obs_dim, loaded.info.config.act_dim};
   auto writer = storage::DatasetWriter::Create(f.out, info, options);
@@ -59,6 +64,8 @@ void RegisterCollect(CLI::App& app) {
   cmd->add_option("--seed", f->config.seed, "environment seed");
   cmd->add_option("--threads", f->config.num_threads, "worker threads (0: all cores)");
   cmd->add_option("--compression", f->compression, "none, gzipN or shuffle-gzipN (default none)");
+  cmd->add_flag("--checksum", f->checksum,
+                "Fletcher-32 checksum per chunk: flipped bytes fail on read (slower writes)");
   cmd->add_option("--out", f->out, "output dataset file (.h5)")->required();
   cmd->callback([f, cmd] { Run(*f, cmd); });
 }

@@ -1,6 +1,7 @@
 // apb td3: the standard-TD3 baseline (and TD3 validation) on one task family, K seeds in
 // lockstep. Writes DIR/config.toml, and after every evaluation DIR/curve.csv, DIR/curve.h5 and
 // DIR/policy.h5 (the actor, readable by rl::LoadPolicy).
+#include <algorithm>
 #include <memory>
 #include <string>
 
@@ -8,6 +9,7 @@
 #include "rl/collect.h"
 #include "rl/td3_trainer.h"
 #include "sim/registry.h"
+#include "storage/dataset.h"
 #include "tool/commands.h"
 #include "tool/run_flags.h"
 #include "tool/run_output.h"
@@ -25,6 +27,8 @@ struct Td3Flags {
   std::string explore;
   int reset_every = 0;
   std::string dump;  // dataset file(s) of every collected transition (docs/datasets.md)
+  std::string dump_compression = "none";
+  bool dump_checksum = false;
 };
 
 void Run(const Td3Flags& f, CLI::App* cmd) {
@@ -44,6 +48,10 @@ void Run(const Td3Flags& f, CLI::App* cmd) {
   if (given("--param-noise")) config.param_noise.sigma = f.param_noise;
   if (given("--reset-every")) config.reset.every_episodes = f.reset_every;
   if (f.seeds < 1) throw Error("--seeds must be >= 1");
+  if (f.dump.empty() && (given("--dump-compression") || given("--dump-checksum")))
+    throw Error("--dump-compression and --dump-checksum need --dump");
+  storage::DatasetOptions dump_layout = storage::DatasetOptions::FromLayout(
+      f.dump_compression + (f.dump_checksum ? "+fletcher32" : ""), "--dump-compression");
   if (!f.dump.empty() && !f.run.resume.empty()) {
     throw Error("--dump cannot be combined with --resume: the dataset of the stopped run ends "
                 "where it stopped, not at its checkpoint");
@@ -54,10 +62,13 @@ void Run(const Td3Flags& f, CLI::App* cmd) {
   std::unique_ptr<rl::TransitionDumper> dumper;
   if (!f.dump.empty()) {
     const nn::ApbPolicyConfig& pc = trainer.td3().actor().config();
+    // no chunk larger than a learner's whole run: HDF5 writes a partial chunk whole
+    dump_layout.append.chunk_rows =
+        std::max<int64_t>(1, std::min(dump_layout.append.chunk_rows, trainer.config().steps));
     dumper = std::make_unique<rl::TransitionDumper>(
         f.dump, config.family, trainer.config().params, trainer.config().seed,
         static_cast<int>(pc.obs_dim), static_cast<int>(pc.act_dim),
-        sim::GetFamily(config.family).Horizon());
+        sim::GetFamily(config.family).Horizon(), dump_layout);
     trainer.set_transition_sink([&](const rl::TransitionRows& r) { dumper->Add(r); });
   }
   RunWithOutput(trainer, out, f.run);
@@ -80,6 +91,10 @@ void RegisterTd3(CLI::App& app) {
   cmd->add_option("--reset-every", f->reset_every, "reset the adapters every N episodes (0: never)");
   cmd->add_option("--dump", f->dump,
                   "write every transition to this dataset (one file per learner: NAME-learnerK.h5)");
+  cmd->add_option("--dump-compression", f->dump_compression,
+                  "--dump: none, gzipN or shuffle-gzipN (default none)");
+  cmd->add_flag("--dump-checksum", f->dump_checksum,
+                "--dump: Fletcher-32 checksum per chunk (slower; flipped bytes fail on read)");
   cmd->add_option("--out", f->out, "output directory (required unless --resume)");
   cmd->callback([f, cmd] { Run(*f, cmd); });
 }

@@ -1,6 +1,7 @@
-// Dataset files: bit-exact round trips (plain and compressed, many chunks), the h5py reader,
-// rejection of truncated, corrupted, wrong-dtype, wrong-shape and missing-key files, and
-// appending after a simulated crash.
+// Dataset files: bit-exact round trips in every layout (many chunks), the layout attribute, the
+// h5py reader on every layout, rejection of truncated, corrupted (checksummed layout),
+// wrong-dtype, wrong-shape, missing-key and mislabelled files, and appending after a
+// simulated crash.
 #include "storage/dataset.h"
 
 #include <cstdlib>
@@ -72,43 +73,98 @@ std::string ErrorOf(Fn fn) {
   return "";
 }
 
-TEST(DatasetTest, RoundTripIsBitExactAcrossManyChunks) {
-  DatasetOptions o;
-  o.append.chunk_rows = 7;  // 103 rows: many chunks and a partial last one
+// Every layout DatasetOptions::FromLayout offers (one gzip level stands for all).
+const char* kLayouts[] = {"none",          "none+fletcher32",          "gzip4", "gzip4+fletcher32",
+                          "shuffle-gzip1", "shuffle-gzip1+fletcher32"};
+
+TEST(DatasetTest, EveryLayoutRoundTripsBitExactlyAndIsRecorded) {
   const Dataset d = MakeData(103);
-  WriteDataset(Path("rt.h5"), d, o);
-  EXPECT_FALSE(std::filesystem::exists(Path("rt.h5.partial")));
-  ExpectSame(d, ReadDataset(Path("rt.h5")));
+  for (const char* layout : kLayouts) {
+    SCOPED_TRACE(layout);
+    DatasetOptions o = DatasetOptions::FromLayout(layout);
+    EXPECT_EQ(o.Layout(), layout);
+    o.append.chunk_rows = 7;  // 103 rows: many chunks and a partial last one
+    const std::string path = Path(std::string("rt-") + layout + ".h5");
+    WriteDataset(path, d, o);
+    EXPECT_FALSE(std::filesystem::exists(path + ".partial"));
+    const Dataset back = ReadDataset(path);
+    ExpectSame(d, back);
+    EXPECT_EQ(back.layout, layout);
+    const h5::File f = h5::File::OpenReadOnly(path);
+    EXPECT_EQ(f.ReadStringAttribute("/", "layout"), layout);
+    const h5::AppendOptions filters = h5::DatasetFilters(f, "observations");
+    EXPECT_EQ(filters.chunk_rows, 7);
+    EXPECT_EQ(filters.fletcher32, o.append.fletcher32);
+    EXPECT_EQ(filters.deflate_level, o.append.deflate_level);
+    EXPECT_EQ(filters.shuffle, o.append.shuffle);
+  }
+  // the default: uncompressed, no checksum
+  EXPECT_EQ(DatasetOptions().Layout(), "none");
+  for (const char* bad : {"lz4", "gzip0", "gzip10", "shuffle-none", "+fletcher32", "fletcher32",
+                          "none+fletcher32+fletcher32"}) {
+    const std::string msg = ErrorOf([&] { DatasetOptions::FromLayout(bad, "--compression"); });
+    EXPECT_NE(msg.find("--compression"), std::string::npos) << bad;
+    EXPECT_NE(msg.find(bad), std::string::npos) << msg;
+  }
 }
 
-TEST(DatasetTest, CompressedRoundTripIsBitExact) {
-  const Dataset d = MakeData(5000);
-  WriteDataset(Path("gz.h5"), d, DatasetOptions::FromCompression("shuffle-gzip4"));
-  ExpectSame(d, ReadDataset(Path("gz.h5")));
-  EXPECT_NE(ErrorOf([] { DatasetOptions::FromCompression("lz4", "--compression"); })
-                .find("--compression"),
-            std::string::npos);
+TEST(DatasetTest, ALayoutAttributeThatDoesNotMatchTheFiltersIsRejected) {
+  const std::string path = Path("mislabelled.h5");
+  WriteDataset(path, MakeData(30));
+  {
+    h5::File f = h5::File::OpenReadWrite(path);
+    h5::SetStringAttribute(f, "/", "layout", "none+fletcher32");
+  }
+  std::string msg = ErrorOf([&] { ReadDataset(path); });
+  EXPECT_NE(msg.find("mislabelled.h5"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("'observations'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("'layout'"), std::string::npos) << msg;
+  {
+    h5::File f = h5::File::OpenReadWrite(path);
+    h5::SetStringAttribute(f, "/", "layout", "zstd");
+  }
+  msg = ErrorOf([&] { ReadDataset(path); });
+  EXPECT_NE(msg.find("attribute 'layout'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("zstd"), std::string::npos) << msg;
+  {  // files written before the attribute existed are still read
+    h5::File f = h5::File::OpenReadWrite(path);
+    H5Adelete(f.id(), "layout");
+  }
+  EXPECT_EQ(ReadDataset(path).layout, "");
 }
 
 TEST(DatasetTest, H5pyReadsExactlyTheDocumentedLayout) {
   const std::string script = std::string(APB_DATA_DIR) + "/../scripts/check_dataset.py";
-  WriteDataset(Path("py.h5"), MakeData(50, 17, 6));
+  auto check = [&](const std::string& file, const std::string& args) {
+    return std::system(("/usr/bin/python3 " + script + " " + file + " " + args).c_str());
+  };
   // fails (not skips) when /usr/bin/python3 or h5py is missing: exit 3 or 127
-  EXPECT_EQ(std::system(("/usr/bin/python3 " + script + " " + Path("py.h5") + " 50 17 6").c_str()),
-            0);
-  // the checker itself can fail: wrong expected shape, and a file with an extra key
-  EXPECT_NE(std::system(("/usr/bin/python3 " + script + " " + Path("py.h5") + " 50 17 5 2>/dev/null").c_str()), 0);
+  for (const char* layout : kLayouts) {
+    const std::string path = Path(std::string("py-") + layout + ".h5");
+    WriteDataset(path, MakeData(50, 17, 6), DatasetOptions::FromLayout(layout));
+    EXPECT_EQ(check(path, "50 17 6"), 0) << layout;
+  }
+  // the checker itself can fail: wrong expected shape, a mislabelled layout, an extra key
+  const std::string path = Path("py-none.h5");
+  EXPECT_NE(check(path, "50 17 5 2>/dev/null"), 0);
   {
-    h5::File f = h5::File::OpenReadWrite(Path("py.h5"));
+    h5::File f = h5::File::OpenReadWrite(path);
+    h5::SetStringAttribute(f, "/", "layout", "gzip4");
+  }
+  EXPECT_NE(check(path, "2>/dev/null"), 0);
+  {
+    h5::File f = h5::File::OpenReadWrite(path);
+    h5::SetStringAttribute(f, "/", "layout", "none");
     const float x[] = {1.0f};
     f.Write<float>("extra", x, {1});
   }
-  EXPECT_NE(std::system(("/usr/bin/python3 " + script + " " + Path("py.h5") + " 2>/dev/null").c_str()), 0);
+  EXPECT_NE(check(path, "2>/dev/null"), 0);
 }
 
+// Only the checksummed layouts detect flipped data bytes (docs/datasets.md).
 TEST(DatasetTest, TruncatedAndCorruptedFilesAreRejected) {
   const std::string good = Path("good.h5");
-  WriteDataset(good, MakeData(20000));
+  WriteDataset(good, MakeData(20000), DatasetOptions::FromLayout("none+fletcher32"));
   const auto size = std::filesystem::file_size(good);
   std::filesystem::copy_file(good, Path("trunc.h5"), std::filesystem::copy_options::overwrite_existing);
   std::filesystem::resize_file(Path("trunc.h5"), size / 2);
@@ -124,6 +180,21 @@ TEST(DatasetTest, TruncatedAndCorruptedFilesAreRejected) {
   const std::string msg = ErrorOf([&] { ReadDataset(Path("corrupt.h5")); });
   EXPECT_NE(msg.find("corrupt.h5"), std::string::npos) << msg;
   EXPECT_NE(msg.find("checksum"), std::string::npos) << msg;
+  // the same flip in a file without checksum reads "fine": wrong data, no error (two full
+  // chunks, so the flip cannot land in the unused end of a partial chunk)
+  const Dataset plain = MakeData(2 * 16384);
+  WriteDataset(Path("flip.h5"), plain);
+  {
+    std::fstream f(Path("flip.h5"), std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(std::filesystem::file_size(Path("flip.h5")) / 2));
+    const char junk[16] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
+    f.write(junk, sizeof junk);
+  }
+  const Dataset flipped = ReadDataset(Path("flip.h5"));
+  EXPECT_FALSE(BitEqual(plain.observations, flipped.observations) &&
+               BitEqual(plain.next_observations, flipped.next_observations) &&
+               BitEqual(plain.actions, flipped.actions) &&
+               BitEqual(plain.rewards, flipped.rewards));
   EXPECT_NE(ErrorOf([&] { ReadDataset(Path("nonexistent.h5")); }).find("no such file"),
             std::string::npos);
 }
