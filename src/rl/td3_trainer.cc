@@ -242,6 +242,9 @@ void Td3Trainer::Run(const std::function<void(const Td3Progress&)>& on_progress,
       report();
     }
   }
+  // the end state too, so that a finished run can be extended to a larger budget
+  if (checkpoint_every_ > 0 && step_ > step0 && step_ % checkpoint_every_ != 0 && checkpoint_hook_)
+    checkpoint_hook_();
   report();
 }
 

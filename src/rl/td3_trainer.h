@@ -100,13 +100,18 @@ class Td3Trainer {
   // networks, targets and Adam moments, replay buffers, simulator and RNG states, counters,
   // noise scales and the curve so far — written to `path` atomically (a crash mid-write
   // keeps the previous file). `run_description` names the run (its resolved config);
-  // LoadCheckpoint refuses a checkpoint written under another one, or for another frozen
-  // state of the actor, and on any error leaves the trainer unusable (build a new one).
+  // LoadCheckpoint refuses a checkpoint whose description differs (compared through
+  // `identity` when given, e.g. to ignore the step budget), or for another frozen state of the
+  // actor, or past config.steps; on any error it leaves the trainer unusable (build a new one).
   // A trainer built with the same config and prepared the same way, then loaded, continues
-  // bit-identically to the run that wrote the checkpoint.
+  // bit-identically to the run that wrote the checkpoint; with a larger config.steps it
+  // continues as the longer run would have (exactly so when the checkpoint's step budget was a
+  // multiple of eval_every, so that no extra final evaluation is in the curve).
   void SaveCheckpoint(const std::string& path, const std::string& run_description) const;
-  void LoadCheckpoint(const std::string& path, const std::string& run_description);
-  // Run calls `hook` after every `every` steps, after that step's evaluation; 0: never.
+  void LoadCheckpoint(const std::string& path, const std::string& run_description,
+                      const std::function<std::string(const std::string&)>& identity = {});
+  // Run calls `hook` after every `every` steps, after that step's evaluation, and once more
+  // when it ends between two such steps; every = 0: never.
   void set_checkpoint_hook(int64_t every, std::function<void()> hook) {
     checkpoint_every_ = every;
     checkpoint_hook_ = std::move(hook);

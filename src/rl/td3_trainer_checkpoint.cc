@@ -12,6 +12,7 @@
 // failure in the last step (the network entries, themselves all-or-nothing) is not undone.
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -172,7 +173,8 @@ void Td3Trainer::SaveCheckpoint(const std::string& path, const std::string& run)
   if (ec) throw Error("checkpoint: cannot rename " + tmp + " to " + path + ": " + ec.message());
 }
 
-void Td3Trainer::LoadCheckpoint(const std::string& path, const std::string& run) {
+void Td3Trainer::LoadCheckpoint(const std::string& path, const std::string& run,
+                                const std::function<std::string(const std::string&)>& identity) {
   if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
   const h5::File f = h5::File::OpenReadOnly(path);
   const std::string format = f.ReadStringAttribute("/", "format");
@@ -182,9 +184,14 @@ void Td3Trainer::LoadCheckpoint(const std::string& path, const std::string& run)
     f.Fail("/", "format_version " + std::to_string(version) + ", this build reads " +
                     std::to_string(kFormatVersion));
   }
-  const std::string saved_run = f.ReadStringAttribute("/", "run");
-  if (saved_run != run) {
-    f.Fail("/", "written by a different run configuration: " + FirstDifference(saved_run, run));
+  std::string saved_run = f.ReadStringAttribute("/", "run"), this_run = run;
+  if (identity) {
+    saved_run = identity(saved_run);
+    this_run = identity(this_run);
+  }
+  if (saved_run != this_run) {
+    f.Fail("/", "written by a different run configuration: " +
+                    FirstDifference(saved_run, this_run));
   }
   const hsize_t n = episodes_.size();
   if (ReadVector<uint8_t>(f, "trainer/frozen", {td3_->actor().params().groups().size()}) !=
@@ -196,8 +203,13 @@ void Td3Trainer::LoadCheckpoint(const std::string& path, const std::string& run)
   const int64_t step = ReadVector<int64_t>(f, "trainer/step", {1})[0];
   const int64_t updates = ReadVector<int64_t>(f, "trainer/updates", {1})[0];
   const int64_t num_updates = ReadVector<int64_t>(f, "trainer/num_updates", {1})[0];
-  if (step < 0 || step > config_.steps || updates < 0 || num_updates < 0)
-    f.Fail("trainer/step", "counters out of range (corrupt data)");
+  if (step < 0 || updates < 0 || num_updates < 0)
+    f.Fail("trainer/step", "negative counters (corrupt data)");
+  if (step > config_.steps) {
+    f.Fail("trainer/step", "the checkpoint is at step " + std::to_string(step) +
+                               ", past this run's budget of " + std::to_string(config_.steps) +
+                               " steps");
+  }
   const double last_loss = ReadVector<double>(f, "trainer/last_critic_loss", {1})[0];
   auto episodes = ReadVector<int64_t>(f, "trainer/episodes", {n});
   auto block_start = ReadVector<int64_t>(f, "trainer/block_start", {n});

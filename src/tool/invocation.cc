@@ -1,5 +1,6 @@
 #include "tool/invocation.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <utility>
@@ -34,7 +35,8 @@ void WriteInvocation(const std::string& dir) {
   storage::WriteTextFileAtomically(CommandFile(dir), text);
 }
 
-std::vector<std::string> ResumeArguments(const std::string& command, const std::string& dir) {
+std::vector<std::string> ResumeArguments(const std::string& command, const std::string& dir,
+                                         const std::vector<std::string>& changes) {
   const std::string path = CommandFile(dir);
   if (!std::filesystem::exists(path))
     throw Error("--resume " + dir + ": " + path + " not found (not a run directory?)");
@@ -47,13 +49,22 @@ std::vector<std::string> ResumeArguments(const std::string& command, const std::
     throw Error("--resume " + dir + ": that run was made by 'apb " + args[0] + "', not 'apb " +
                 command + "'");
   }
-  // the run continues where it is now, even if its directory was moved
+  // the run continues where it is now, even if its directory was moved; options given again
+  // replace the stored ones (an option's value is the next word unless that is an option)
+  auto is_option = [](const std::string& a) { return a.rfind("--", 0) == 0; };
+  std::vector<std::string> replaced = {"--out"};
+  for (const std::string& c : changes)
+    if (is_option(c)) replaced.push_back(c);
   std::vector<std::string> kept;
   for (size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--out") ++i;
-    else if (args[i].rfind("--out=", 0) != 0) kept.push_back(args[i]);
+    if (std::find(replaced.begin(), replaced.end(), args[i]) != replaced.end()) {
+      if (i + 1 < args.size() && !is_option(args[i + 1])) ++i;
+    } else if (args[i].rfind("--out=", 0) != 0) {
+      kept.push_back(args[i]);
+    }
   }
   args = std::move(kept);
+  args.insert(args.end(), changes.begin(), changes.end());
   args.push_back("--resume");
   args.push_back(dir);
   return args;

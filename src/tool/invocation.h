@@ -14,9 +14,12 @@ void RecordInvocation(int argc, char** argv);
 // --resume) keeps the file its first run wrote.
 void WriteInvocation(const std::string& dir);
 
-// The arguments to parse for `apb <command> --resume DIR`: the stored command line of DIR
-// (the command first, its --out dropped) plus --resume DIR. Throws apb::Error naming the file if it is missing, empty, unreadable,
-// or was written by another command.
-std::vector<std::string> ResumeArguments(const std::string& command, const std::string& dir);
+// The arguments to parse for `apb <command> --resume DIR [--option value ...]`: the stored
+// command line of DIR (the command first, its --out dropped), with every option given again
+// in `changes` replaced by its new value (`--steps 50000` extends a run), plus --resume DIR.
+// Throws apb::Error naming the file if it is missing, empty, unreadable, or was written by
+// another command.
+std::vector<std::string> ResumeArguments(const std::string& command, const std::string& dir,
+                                         const std::vector<std::string>& changes = {});
 
 }  // namespace apb::tool

@@ -31,11 +31,15 @@ RunOutput::RunOutput(std::string dir, std::string command, const rl::Td3RunConfi
 }
 
 std::string RunOutput::run_description() const {
-  std::istringstream in(toml_);
-  std::string description = "command = \"" + command_ + "\"\n";
+  return "command = \"" + command_ + "\"\n" + toml_;
+}
+
+std::string RunOutput::RunIdentity(const std::string& description) {
+  std::istringstream in(description);
+  std::string identity;
   for (std::string line; std::getline(in, line);)
-    if (line.rfind("threads =", 0) != 0) description += line + "\n";
-  return description;
+    if (line.rfind("threads =", 0) != 0 && line.rfind("steps =", 0) != 0) identity += line + "\n";
+  return identity;
 }
 
 void RunOutput::Write(rl::Td3Trainer& trainer) const {
@@ -111,7 +115,7 @@ void RunWithOutput(rl::Td3Trainer& trainer, const RunOutput& out, const RunFlags
       throw Error("--resume " + flags.resume + ": no checkpoint " + checkpoint +
                   " (the run wrote none yet, or ran with --checkpoint-every 0)");
     }
-    trainer.LoadCheckpoint(checkpoint, out.run_description());
+    trainer.LoadCheckpoint(checkpoint, out.run_description(), RunOutput::RunIdentity);
     std::printf("# resumed from %s at step %lld\n", checkpoint.c_str(),
                 static_cast<long long>(trainer.step()));
   }

@@ -25,9 +25,11 @@ class RunOutput {
   const std::string& dir() const { return dir_; }
   const std::string& config_toml() const { return toml_; }
   std::string checkpoint_path() const { return dir_ + "/checkpoint.h5"; }
-  // What a checkpoint must have been written by: the command and the resolved config, less
-  // the thread count (results are the same for any).
+  // What a checkpoint records of its run: the command and the resolved config.
   std::string run_description() const;
+  // The part of a run description a resumed run must match: all but the thread count
+  // (results are the same for any) and the step budget (a run may be extended).
+  static std::string RunIdentity(const std::string& description);
 
  private:
   std::string dir_, command_, toml_, policy_file_;

@@ -140,6 +140,35 @@ TEST(CheckpointTest, SharedBackboneOnAContactRichFamilyResumesBitIdentically) {
   EXPECT_EQ(KillAndResume(r, 50, 120, TempPath("ant")), Uninterrupted(r));
 }
 
+TEST(CheckpointTest, AFinishedRunExtendedToALargerBudgetEqualsTheLongerRun) {
+  Td3RunConfig shorter = PointReach();
+  shorter.steps = 400;  // a multiple of eval_every: no extra final evaluation
+  const std::string path = TempPath("extend");
+  {
+    Td3Trainer t(shorter);
+    t.set_checkpoint_hook(1000, [&] { t.SaveCheckpoint(path, "run"); });  // only the end state
+    t.Run(nullptr);
+  }
+  const Td3RunConfig longer = PointReach();
+  Td3Trainer extended(longer);
+  extended.LoadCheckpoint(path, "run");
+  EXPECT_EQ(extended.step(), 400);
+  extended.Run(nullptr);
+  EXPECT_EQ(OutcomeOf(extended), Uninterrupted(longer));
+
+  // the budget can grow, not shrink below the checkpoint
+  Td3RunConfig tiny = PointReach();
+  tiny.steps = 300;
+  Td3Trainer too_short(tiny);
+  testing::ExpectErrorMentions([&] { too_short.LoadCheckpoint(path, "run"); },
+                               "the checkpoint is at step 400, past this run's budget of 300");
+  // an identity function decides what must match
+  Td3Trainer renamed(longer);
+  renamed.LoadCheckpoint(path, "run, other budget",
+                         [](const std::string& d) { return d.substr(0, 3); });
+  std::filesystem::remove(path);
+}
+
 TEST(CheckpointTest, RefusesAnotherRunAMissingFileAndCorruptData) {
   const Td3RunConfig r = PointReach();
   const std::string path = TempPath("bad");

@@ -65,6 +65,18 @@ start_and_kill "$work/b"
   cat "$work/b.resumed.log"; fail "resume of $work/b at 1 thread failed"; }
 same_as_full "$work/b"
 
+# a finished run extended to a larger budget equals the longer run (4000 is a multiple of
+# --eval-every, so the shorter curve has no extra final point)
+longer=("${args[@]}")
+longer[10]=4800  # --steps
+[[ "${longer[9]}" == --steps ]] || fail "argument layout changed"
+"$apb" "${longer[@]}" --threads 2 --out "$work/long" > "$work/long.log" 2>&1
+"$apb" td3 --resume "$work/a" --steps 4800 > "$work/a.extended.log" 2>&1 || {
+  cat "$work/a.extended.log"; fail "extending $work/a failed"; }
+grep -q "resumed from .* at step 4000" "$work/a.extended.log" || fail "extension did not start at 4000"
+cmp "$work/long/curve.csv" "$work/a/curve.csv" || fail "the extended run differs from the longer one"
+echo "resume_test: extended run equals the longer run"
+
 # bad resumes: a directory that is no run, another command's run, another configuration
 expect_refusal() {  # expect_refusal MESSAGE COMMAND...
   local message="$1"; shift
