@@ -87,6 +87,17 @@ sim::BatchSimState ReadSim(const h5::File& f, const std::string& g, const sim::B
   return s;
 }
 
+// The networks of a run with their Adam states; `acting` (the perturbed copy) may be null.
+std::vector<nn::CheckpointEntry> NetworkEntries(Td3& td3, nn::ApbPolicy* acting) {
+  std::vector<nn::CheckpointEntry> entries = {
+      {"nn/actor", &td3.actor().params(), &td3.actor_adam()},
+      {"nn/actor_target", &td3.actor_target().params(), nullptr},
+      {"nn/critic", &td3.critic().params(), &td3.critic_adam()},
+      {"nn/critic_target", &td3.critic_target().params(), nullptr}};
+  if (acting) entries.push_back({"nn/acting", &acting->params(), nullptr});
+  return entries;
+}
+
 std::vector<uint8_t> FrozenFlags(const nn::ParamSet& p) {
   std::vector<uint8_t> frozen;
   for (const nn::GroupInfo& g : p.groups()) frozen.push_back(g.frozen ? 1 : 0);
@@ -119,13 +130,7 @@ void Td3Trainer::SaveCheckpoint(const std::string& path, const std::string& run)
     f.WriteAttribute("/", "format_version", kFormatVersion);
     f.WriteAttribute("/", "run", run);
     f.WriteAttribute("/", "code_version", std::string(APB_VERSION));
-    std::vector<nn::CheckpointEntry> entries = {
-        {"nn/actor", &td3_->actor().params(), &td3_->actor_adam()},
-        {"nn/actor_target", &td3_->actor_target().params(), nullptr},
-        {"nn/critic", &td3_->critic().params(), &td3_->critic_adam()},
-        {"nn/critic_target", &td3_->critic_target().params(), nullptr}};
-    if (acting_) entries.push_back({"nn/acting", &acting_->params(), nullptr});
-    nn::WriteCheckpointEntries(f, entries);
+    nn::WriteCheckpointEntries(f, NetworkEntries(*td3_, acting_.get()));
 
     WriteVector(f, "trainer/step", std::vector<int64_t>{step_});
     WriteVector(f, "trainer/updates", std::vector<int64_t>{updates_});
@@ -257,13 +262,7 @@ void Td3Trainer::LoadCheckpoint(const std::string& path, const std::string& run,
   }
 
   // then apply
-  std::vector<nn::CheckpointEntry> entries = {
-      {"nn/actor", &td3_->actor().params(), &td3_->actor_adam()},
-      {"nn/actor_target", &td3_->actor_target().params(), nullptr},
-      {"nn/critic", &td3_->critic().params(), &td3_->critic_adam()},
-      {"nn/critic_target", &td3_->critic_target().params(), nullptr}};
-  if (acting_) entries.push_back({"nn/acting", &acting_->params(), nullptr});
-  nn::ReadCheckpointEntries(f, entries);
+  nn::ReadCheckpointEntries(f, NetworkEntries(*td3_, acting_.get()));
   for (hsize_t k = 0; k < n; ++k) {
     Replay& r = replay[k];
     replay_->mutable_task(static_cast<int>(k))
