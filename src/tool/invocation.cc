@@ -20,14 +20,17 @@ std::string CommandFile(const std::string& dir) { return dir + "/command.txt"; }
 
 }  // namespace
 
-void RecordInvocation(int argc, char** argv) { Recorded().assign(argv + 1, argv + argc); }
+void RecordInvocation(std::vector<std::string> args) { Recorded() = std::move(args); }
 
 void WriteInvocation(const std::string& dir) {
   const auto& args = Recorded();
-  for (const std::string& a : args)
-    if (a == "--resume" || a.rfind("--resume=", 0) == 0) return;  // keep the run's first one
   std::string text;
   for (size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--resume") {
+      ++i;  // and its directory: the file describes the run, not how it was last started
+      continue;
+    }
+    if (args[i].rfind("--resume=", 0) == 0) continue;
     if (args[i].find('\n') != std::string::npos)
       throw Error("argument " + std::to_string(i + 1) + " holds a line break; cannot record it");
     text += args[i] + "\n";

@@ -7,11 +7,12 @@
 
 namespace apb::tool {
 
-// Remembers this process's arguments (argv[1..]) for WriteInvocation.
-void RecordInvocation(int argc, char** argv);
+// Remembers the arguments of this run (the command first) for WriteInvocation: argv[1..], or
+// for `--resume DIR` alone the arguments ResumeArguments rebuilt.
+void RecordInvocation(std::vector<std::string> args);
 
-// Writes DIR/command.txt atomically from the recorded arguments; a resumed run (one given
-// --resume) keeps the file its first run wrote.
+// Writes DIR/command.txt atomically from the recorded arguments, less any --resume DIR; a
+// resumed or extended run thus records the command line that continues it.
 void WriteInvocation(const std::string& dir);
 
 // The arguments to parse for `apb <command> --resume DIR [--option value ...]`: the stored

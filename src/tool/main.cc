@@ -23,12 +23,13 @@ int main(int argc, char** argv) {
   apb::tool::RegisterCollect(app);
   apb::tool::RegisterExport(app);
   apb::tool::RegisterBc(app);
-  apb::tool::RecordInvocation(argc, argv);
+  apb::tool::RecordInvocation({argv + 1, argv + argc});
   try {
     if (argc >= 4 && std::string(argv[2]) == "--resume") {
       // `apb <command> --resume DIR [--steps N ...]`: the run's own command line, continued
       std::vector<std::string> args =
           apb::tool::ResumeArguments(argv[1], argv[3], {argv + 4, argv + argc});
+      apb::tool::RecordInvocation(args);
       std::reverse(args.begin(), args.end());  // CLI11 consumes from the back
       app.parse(args);
     } else {

@@ -75,6 +75,7 @@ longer[10]=4800  # --steps
   cat "$work/a.extended.log"; fail "extending $work/a failed"; }
 grep -q "resumed from .* at step 4000" "$work/a.extended.log" || fail "extension did not start at 4000"
 cmp "$work/long/curve.csv" "$work/a/curve.csv" || fail "the extended run differs from the longer one"
+grep -qx 4800 "$work/a/command.txt" || fail "command.txt does not record the extended budget"
 echo "resume_test: extended run equals the longer run"
 
 # bad resumes: a directory that is no run, another command's run, another configuration
