@@ -72,13 +72,17 @@ void WriteSim(h5::File& f, const std::string& g, const sim::BatchSimState& s) {
   WriteVector(f, g + "/instability_resets", s.instability_resets);
 }
 
-// Shapes come from the simulator that will receive the state.
+// Shapes come from the simulator that will receive the state; the per-environment size of the
+// MuJoCo state from the file (RestoreState checks it against the simulator's).
 sim::BatchSimState ReadSim(const h5::File& f, const std::string& g, const sim::BatchSim& into) {
-  const sim::BatchSimState like = into.SaveState();
   const hsize_t n = into.num_envs();
+  const Shape data_shape = f.DatasetShape(g + "/data");
+  if (data_shape.size() != 2 || data_shape[0] != n)
+    f.Fail(g + "/data", "shape " + h5::ShapeString(data_shape) + ", expected " +
+                            std::to_string(n) + " environments");
   sim::BatchSimState s;
-  s.data_bytes = like.data_bytes;
-  s.data = ReadVector<uint8_t>(f, g + "/data", {n, static_cast<hsize_t>(like.data_bytes)});
+  s.data_bytes = static_cast<int64_t>(data_shape[1]);
+  s.data = ReadVector<uint8_t>(f, g + "/data", data_shape);
   s.rng = ReadVector<uint64_t>(f, g + "/rng", {n, 4});
   s.episode_steps = ReadVector<int32_t>(f, g + "/episode_steps", {n});
   s.episode_sum = ReadVector<double>(f, g + "/episode_sum", {n});
