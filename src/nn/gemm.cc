@@ -1,5 +1,7 @@
 #include "nn/gemm.h"
 
+#include "nn/gemm_avx512.h"
+
 #include <tbb/blocked_range2d.h>
 #include <tbb/parallel_for.h>
 
@@ -43,6 +45,19 @@ void GemmTile(Trans trans_a, Trans trans_b, int64_t m0, int64_t m1, int64_t n0, 
   }
 }
 
+using TileFn = void (*)(Trans, Trans, int64_t, int64_t, int64_t, int64_t, int64_t, float,
+                       const float*, int64_t, const float*, int64_t, float, float*, int64_t);
+
+// Chosen from the whole product's width, so that every tile, and every row panel a caller
+// computes on its own, runs the same kernel.
+TileFn ChooseTile(int64_t n) {
+#if defined(__AVX512F__)
+  if (n >= kPackedGemmMinCols) return PackedGemmTile;
+#endif
+  (void)n;
+  return GemmTile;
+}
+
 }  // namespace
 
 void Gemm(Trans trans_a, Trans trans_b, int64_t m, int64_t n, int64_t k, float alpha,
@@ -58,10 +73,11 @@ void Gemm(Trans trans_a, Trans trans_b, int64_t m, int64_t n, int64_t k, float a
   const int64_t tile_n = kGemmTileSerial;
   const int64_t tiles_m = (m + tile_m - 1) / tile_m;
   const int64_t tiles_n = (n + tile_n - 1) / tile_n;
+  const TileFn tile = ChooseTile(n);
   auto run = [&](int64_t tm, int64_t tn) {
     const int64_t m0 = tm * tile_m, n0 = tn * tile_n;
-    GemmTile(trans_a, trans_b, m0, std::min(m, m0 + tile_m), n0, std::min(n, n0 + tile_n), k,
-             alpha, a, lda, b, ldb, beta, c, ldc);
+    tile(trans_a, trans_b, m0, std::min(m, m0 + tile_m), n0, std::min(n, n0 + tile_n), k, alpha,
+         a, lda, b, ldb, beta, c, ldc);
   };
   if (exec == Exec::kSerial || tiles_m * tiles_n == 1) {
     for (int64_t tm = 0; tm < tiles_m; ++tm)

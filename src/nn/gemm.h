@@ -1,4 +1,5 @@
-// Row-major single-precision GEMM on Eigen, tiled so that
+// Row-major single-precision GEMM: our AVX-512 kernel for wide outputs in a build for an
+// AVX-512 CPU (gemm_avx512.h), Eigen's kernel otherwise, tiled so that
 //  - Eigen never heap-allocates its packing buffers (each call's blocks fit its stack limit), and
 //  - the work splits into a fixed grid of output tiles: every tile sums over k in the same fixed
 //    order whichever thread runs it, so results are bit-identical for any thread count.

@@ -48,7 +48,12 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{Trans::kYes, Trans::kYes, 5, 7, 3},
                       Case{Trans::kNo, Trans::kYes, 256, 1, 256},
                       Case{Trans::kYes, Trans::kNo, 1, 300, 257},
-                      Case{Trans::kNo, Trans::kYes, 1, 140, 9}));
+                      Case{Trans::kNo, Trans::kYes, 1, 140, 9},
+                      // wide outputs (the AVX-512 kernel): ragged row blocks and column strips,
+                      // fewer rows than one register block, several k panels
+                      Case{Trans::kYes, Trans::kYes, 37, 70, 300},
+                      Case{Trans::kNo, Trans::kNo, 3, 40, 5},
+                      Case{Trans::kNo, Trans::kYes, 13, 32, 1}));
 
 TEST(Gemm, BetaZeroIgnoresNaNInOutput) {
   Rng rng(2);
@@ -57,6 +62,47 @@ TEST(Gemm, BetaZeroIgnoresNaNInOutput) {
   Gemm(Trans::kNo, Trans::kNo, 4, 5, 3, 1.0f, a.data(), 3, b.data(), 5, 0.0f, c.data(), 5,
        Exec::kSerial);
   EXPECT_TRUE(c.allFinite());
+}
+
+TEST(Gemm, WideBetaZeroIgnoresNaNInOutput) {
+  Rng rng(2);
+  RowMatrix a = RandomMatrix(9, 3, rng), b = RandomMatrix(3, 40, rng);
+  RowMatrix c = RowMatrix::Constant(9, 40, std::numeric_limits<float>::quiet_NaN());
+  Gemm(Trans::kNo, Trans::kNo, 9, 40, 3, 1.0f, a.data(), 3, b.data(), 40, 0.0f, c.data(), 40,
+       Exec::kSerial);
+  EXPECT_TRUE(c.allFinite());
+}
+
+TEST(Gemm, BetaOneAccumulatesAndLeavesOtherColumnsAlone) {
+  // C is a 10 x 40 block inside a wider buffer (ldc 50): columns 40..49 must stay untouched
+  Rng rng(4);
+  RowMatrix a = RandomMatrix(10, 300, rng), b = RandomMatrix(300, 40, rng);
+  RowMatrix c = RandomMatrix(10, 50, rng);
+  const RowMatrix before = c;
+  Gemm(Trans::kNo, Trans::kNo, 10, 40, 300, 1.0f, a.data(), 300, b.data(), 40, 1.0f, c.data(),
+       50, Exec::kSerial);
+  const RowMatrix expect = before.leftCols(40) + a * b;
+  EXPECT_LT((c.leftCols(40) - expect).cwiseAbs().maxCoeff(), 1e-3f);
+  EXPECT_TRUE(c.rightCols(10) == before.rightCols(10));
+}
+
+TEST(Gemm, WideRowPanelEqualsTheSameRowsOfTheWholeProduct) {
+  // the AVX-512 kernel's promise (gemm_avx512.h); Eigen's kernel keeps no such promise
+#if !defined(__AVX512F__)
+  GTEST_SKIP() << "built without AVX-512";
+#endif
+  for (const int64_t n : {32, 256}) {
+    Rng rng(5);
+    RowMatrix a = RandomMatrix(300, 64, rng), b = RandomMatrix(n, 64, rng);
+    RowMatrix whole(300, n), panel(37, n);
+    Gemm(Trans::kNo, Trans::kYes, 300, n, 64, 1.0f, a.data(), 64, b.data(), 64, 0.0f,
+         whole.data(), n, Exec::kParallel);
+    Gemm(Trans::kNo, Trans::kYes, 37, n, 64, 1.0f, a.data() + 101 * 64, 64, b.data(), 64, 0.0f,
+         panel.data(), n, Exec::kSerial);
+    EXPECT_TRUE(testing::BitEqual({panel.data(), size_t(panel.size())},
+                                  {whole.data() + 101 * n, size_t(panel.size())}))
+        << "n = " << n;
+  }
 }
 
 TEST(Gemm, BitIdenticalOnOneAndTwoThreads) {
