@@ -4,7 +4,7 @@ band of one standard deviation, one line per run directory, in the style of the 
 learning-curve figures. Also prints the table of mean +- std at every evaluation step.
 
 usage: scripts/plot_curves.py RUN_DIR[=LABEL] [RUN_DIR[=LABEL] ...] --out FILE.png [--title T]
-                              [--reference CSV[=LABEL] ...]
+                              [--reference CSV[=LABEL] ...] [--learners seeds|tasks]
 --reference draws a published curve (CSV with columns step,mean,std; '#' lines are comments,
 e.g. data/reference/) dashed, with its band, for comparison.
 """
@@ -51,6 +51,8 @@ def main():
     ap.add_argument("runs", nargs="+", help="run directories, optionally DIR=label")
     ap.add_argument("--out", required=True)
     ap.add_argument("--title", default="")
+    ap.add_argument("--learners", default="seeds", choices=["seeds", "tasks"],
+                    help="what the learners of a run are: seeds of one task, or tasks")
     ap.add_argument("--reference", action="append", default=[],
                     help="published curve CSV (step,mean,std), optionally CSV=label")
     args = ap.parse_args()
@@ -65,9 +67,9 @@ def main():
         steps, returns = load(run_dir)
         mean, std = returns.mean(axis=1), returns.std(axis=1)
         label = label or run_dir
-        ax.plot(steps, mean, label=f"{label} ({returns.shape[1]} seeds)")
+        ax.plot(steps, mean, label=f"{label} ({returns.shape[1]} {args.learners})")
         ax.fill_between(steps, mean - std, mean + std, alpha=0.25)
-        print(f"# {label}: mean +- std over {returns.shape[1]} seeds")
+        print(f"# {label}: mean +- std over {returns.shape[1]} {args.learners}")
         for s, m, d in zip(steps, mean, std):
             print(f"{s:>9d} {m:10.1f} {d:8.1f}")
     ax.set_xlabel("environment steps")

@@ -225,7 +225,9 @@ void Td3Trainer::Run(const std::function<void(const Td3Progress&)>& on_progress,
   const auto t0 = Clock::now();
   auto last_report = t0;
   const int64_t step0 = step_;
-  RateWindow rates(60.0);
+  // a block schedule alternates bursts of steps with long update phases (a minute or more at
+  // the presets' sizes): over one minute the rates, and so the ETA, would swing between the two
+  RateWindow rates(config_.block_episodes > 0 ? 300.0 : 60.0);
   rates.Add(0.0, {static_cast<double>(step_), static_cast<double>(updates_)});
   auto report = [&] {
     const double secs = std::chrono::duration<double>(Clock::now() - t0).count();

@@ -64,9 +64,10 @@ struct TransitionRows {
 struct Td3Progress {
   int64_t step = 0, total = 0;
   double seconds = 0.0;           // since the run started
-  double steps_per_s = 0.0;       // lockstep steps per second, over the last minute
-  double env_steps_per_s = 0.0;   // all learners together, over the last minute
-  double updates_per_s = 0.0;     // task-updates (learner updates) per second, last minute
+  // rates over the last minute (last 5 minutes with a block schedule)
+  double steps_per_s = 0.0;       // lockstep steps per second
+  double env_steps_per_s = 0.0;   // all learners together
+  double updates_per_s = 0.0;     // task-updates (learner updates) per second
   double last_critic_loss = 0.0;
   const EvalPoint* last_eval = nullptr;
 };

@@ -56,21 +56,14 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{Trans::kNo, Trans::kYes, 13, 32, 1}));
 
 TEST(Gemm, BetaZeroIgnoresNaNInOutput) {
-  Rng rng(2);
-  RowMatrix a = RandomMatrix(4, 3, rng), b = RandomMatrix(3, 5, rng);
-  RowMatrix c = RowMatrix::Constant(4, 5, std::numeric_limits<float>::quiet_NaN());
-  Gemm(Trans::kNo, Trans::kNo, 4, 5, 3, 1.0f, a.data(), 3, b.data(), 5, 0.0f, c.data(), 5,
-       Exec::kSerial);
-  EXPECT_TRUE(c.allFinite());
-}
-
-TEST(Gemm, WideBetaZeroIgnoresNaNInOutput) {
-  Rng rng(2);
-  RowMatrix a = RandomMatrix(9, 3, rng), b = RandomMatrix(3, 40, rng);
-  RowMatrix c = RowMatrix::Constant(9, 40, std::numeric_limits<float>::quiet_NaN());
-  Gemm(Trans::kNo, Trans::kNo, 9, 40, 3, 1.0f, a.data(), 3, b.data(), 40, 0.0f, c.data(), 40,
-       Exec::kSerial);
-  EXPECT_TRUE(c.allFinite());
+  for (const int64_t n : {5, 40}) {  // Eigen's kernel and the AVX-512 one
+    Rng rng(2);
+    RowMatrix a = RandomMatrix(9, 3, rng), b = RandomMatrix(3, n, rng);
+    RowMatrix c = RowMatrix::Constant(9, n, std::numeric_limits<float>::quiet_NaN());
+    Gemm(Trans::kNo, Trans::kNo, 9, n, 3, 1.0f, a.data(), 3, b.data(), n, 0.0f, c.data(), n,
+         Exec::kSerial);
+    EXPECT_TRUE(c.allFinite()) << "n = " << n;
+  }
 }
 
 TEST(Gemm, BetaOneAccumulatesAndLeavesOtherColumnsAlone) {
