@@ -36,9 +36,12 @@ def main():
         run_dir, _, label = spec.partition("=")
         steps, returns = load(run_dir)
         curves.append((label or run_dir, steps, returns))
-    # fixed step counts: a quarter, half and all of the shortest budget
-    last = min(int(s[-1]) for _, s, _ in curves)
-    checkpoints = sorted({last // 4, last // 2, last})
+    # fixed step counts: the evaluation steps nearest a quarter, half and all of the shortest
+    # budget (labelled with the step actually read, not the fraction)
+    shortest = min((s for _, s, _ in curves), key=lambda s: s[-1])
+    last = int(shortest[-1])
+    checkpoints = sorted({int(shortest[np.argmin(np.abs(shortest - c))])
+                          for c in (last // 4, last // 2, last)})
     header = f"{'method':<34}" + "".join(f"{'@' + str(c):>18}" for c in checkpoints) + f"{'AUC':>18}"
     print(header)
     for label, steps, returns in curves:

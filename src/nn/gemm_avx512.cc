@@ -18,8 +18,9 @@ constexpr int kCols = 16 * kVectors;
 // c[0:rows, 0:cols] (leading dimension ldc) = alpha * sum_p ap[p][r] bp[p][c] + (first panel:
 // beta * c, later panels: c). ap is kk x kRows, bp is kk x kCols, both zero-padded.
 // Not inlined: inside the packing loops GCC runs out of registers and spills operands.
-[[gnu::noinline]] void MicroKernel(int64_t kk, const float* ap, const float* bp, float* c, int64_t ldc, int rows,
-                 int cols, float alpha, float beta, bool first_panel) {
+[[gnu::noinline]] void MicroKernel(int64_t kk, const float* ap, const float* bp, float* c,
+                                   int64_t ldc, int rows, int cols, float alpha, float beta,
+                                   bool first_panel) {
   __m512 acc[kRows][kVectors];
   for (auto& row : acc)
     for (auto& v : row) v = _mm512_setzero_ps();
