@@ -9,7 +9,7 @@
 
 #include "common/rng.h"
 #include "rl/collect.h"
-#include "rl/td3_trainer.h"
+#include "rl/algos/td3_learner.h"
 #include "storage/dataset.h"
 
 namespace apb {
@@ -81,22 +81,23 @@ void BM_Td3Dump(benchmark::State& state) {
   const bool dump = state.range(0) != 0;
   for (auto _ : state) {
     rl::Td3RunConfig r;
-    r.family = "halfcheetah";
-    r.params.assign(30, 0.0);
-    r.steps = r.start_steps = 300;
-    r.eval_every = 100000;
-    r.eval_episodes = 1;
-    r.buffer_size = 1000;
+    r.loop.family = "halfcheetah";
+    r.loop.params.assign(30, 0.0);
+    r.loop.steps = r.loop.start_steps = 300;
+    r.loop.eval_every = 100000;
+    r.loop.eval_episodes = 1;
+    r.loop.buffer_size = 1000;
     state.PauseTiming();
-    rl::Td3Trainer t(r);
+    const auto t = rl::MakeTd3Loop(r);
     std::unique_ptr<rl::TransitionDumper> d;
     if (dump) {
-      d = std::make_unique<rl::TransitionDumper>("/tmp/apb_bench_dump.h5", r.family, r.params, 0,
+      d = std::make_unique<rl::TransitionDumper>("/tmp/apb_bench_dump.h5", r.loop.family,
+                                                 r.loop.params, 0,
                                                  17, 6, 1000);
-      t.set_transition_sink([&](const rl::TransitionRows& rows) { d->Add(rows); });
+      t->set_transition_sink([&](const rl::TransitionRows& rows) { d->Add(rows); });
     }
     state.ResumeTiming();
-    t.Run(nullptr);
+    t->Run(nullptr);
     if (d) d->Close();
   }
   state.SetItemsProcessed(state.iterations() * 300 * 30);
@@ -116,7 +117,7 @@ void BM_Dumper(benchmark::State& state) {
     rl::TransitionDumper d("/tmp/apb_bench_dumper.h5", "cheetah-vel", params, 0, kObs, kAct, 200,
                            storage::DatasetOptions::FromLayout(kLayouts[layout]));
     for (int t = 0; t < kSteps; ++t)
-      d.Add({t + 1, kLearners, int(kObs), int(kAct), obs, act, rew, obs, term, trunc});
+      d.Add({{kLearners, int(kObs), int(kAct), obs, act, rew, obs, term, trunc}, t + 1});
     d.Close();
   }
   state.SetItemsProcessed(state.iterations() * kLearners * kSteps);

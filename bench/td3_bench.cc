@@ -10,7 +10,7 @@
 #include <benchmark/benchmark.h>
 #include <oneapi/tbb/global_control.h>
 
-#include "rl/td3.h"
+#include "rl/algos/td3.h"
 
 namespace apb::rl {
 namespace {

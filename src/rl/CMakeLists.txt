@@ -1,15 +1,20 @@
 add_library(apb_rl STATIC
+  # shared machinery
   replay_buffer.cc
   action_noise.cc
-  td3.cc
-  td3_trainer.cc
-  td3_trainer_checkpoint.cc
-  task_slices.cc
   param_noise.cc
   adapter_reset.cc
+  task_slices.cc
+  evaluation.cc
+  sim_state_file.cc
+  off_policy_loop.cc
+  off_policy_loop_checkpoint.cc
   policy_file.cc
   adaptation.cc
   collect.cc
   behaviour_cloning.cc
+  # one file pair per algorithm
+  algos/td3.cc
+  algos/td3_learner.cc
 )
 target_link_libraries(apb_rl PUBLIC apb_common apb_nn apb_sim apb_storage TBB::tbb)

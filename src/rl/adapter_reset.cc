@@ -7,12 +7,7 @@
 
 namespace apb::rl {
 
-void ResetConfig::Validate() const {
-  if (every_episodes < 0) throw Error("reset: every_episodes must be >= 0");
-  if (group != "adapters" && group != "backbone")
-    throw Error("reset: group must be 'adapters' or 'backbone', not '" + group + "'");
-  if (!(init_scale >= 0.0)) throw Error("reset: init_scale must be >= 0");
-}
+void ResetConfig::Validate() const { ValidateFields(*this, "reset"); }
 
 void ResetTaskGroup(const ResetConfig& config, int task, Rng& rng, nn::ApbPolicy* policy,
                     nn::Adam* adam) {

@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "common/config_fields.h"
 #include "common/rng.h"
 #include "nn/adam.h"
 #include "nn/apb_policy.h"
@@ -16,6 +17,13 @@ struct ResetConfig {
   double init_scale = 0.0;          // adapters: > 0 scaled-normal init, 0 fan-in uniform
   void Validate() const;
 };
+
+template <class V>
+void VisitFields(ResetConfig& c, V& v) {
+  v.Field("every_episodes", c.every_episodes, {.lo = 0, .hi = 1e9});
+  v.Field("group", c.group, {.choices = {"adapters", "backbone"}});
+  v.Field("init_scale", c.init_scale, {.lo = 0, .hi = 100});
+}
 
 // Re-initialises task `task`'s part of the group and zeroes its first and second Adam moments.
 // With one task the group's Adam step count restarts too (a fresh optimiser); with several

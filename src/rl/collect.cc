@@ -155,7 +155,7 @@ TransitionDumper::TransitionDumper(const std::string& path, const std::string& f
 }
 
 void TransitionDumper::Add(const TransitionRows& r) {
-  APB_CHECK(r.num_learners == static_cast<int>(writers_.size()));
+  APB_CHECK(r.num_envs == static_cast<int>(writers_.size()));
   const size_t ds = r.obs_dim, da = r.act_dim;
   for (size_t k = 0; k < writers_.size(); ++k)
     writers_[k]->Add(r.obs.subspan(k * ds, ds), r.action.subspan(k * da, da),

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "nn/apb_policy.h"
-#include "rl/td3_trainer.h"
+#include "rl/off_policy_loop.h"
 #include "sim/batch_sim.h"
 #include "storage/dataset.h"
 

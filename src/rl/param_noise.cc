@@ -7,12 +7,7 @@
 
 namespace apb::rl {
 
-void ParamNoiseConfig::Validate() const {
-  if (!(sigma >= 0.0) || !std::isfinite(sigma)) throw Error("param noise: sigma must be >= 0");
-  if (!(target_distance > 0.0)) throw Error("param noise: target_distance must be > 0");
-  if (!(adapt_factor > 1.0)) throw Error("param noise: adapt_factor must be > 1");
-  if (adapt_every < 1) throw Error("param noise: adapt_every must be >= 1");
-}
+void ParamNoiseConfig::Validate() const { ValidateFields(*this, "param noise"); }
 
 ParamNoise::ParamNoise(const ParamNoiseConfig& config, const nn::ApbPolicy& policy)
     : config_(config),

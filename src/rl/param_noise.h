@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "common/config_fields.h"
 #include "common/rng.h"
 #include "nn/apb_policy.h"
 #include "rl/task_slices.h"
@@ -23,6 +24,16 @@ struct ParamNoiseConfig {
   int adapt_every = 50;               // updates between adaptations
   void Validate() const;
 };
+
+template <class V>
+void VisitFields(ParamNoiseConfig& c, V& v) {
+  v.Field("sigma", c.sigma, {.lo = 0, .hi = 100});
+  v.Field("group", c.group, {.choices = {"adapters", "backbone"}});
+  v.Field("adaptive", c.adaptive, {});
+  v.Field("target_distance", c.target_distance, {.lo = 0, .hi = 100, .lo_open = true});
+  v.Field("adapt_factor", c.adapt_factor, {.lo = 1, .hi = 10, .lo_open = true});
+  v.Field("adapt_every", c.adapt_every, {.lo = 1, .hi = 1e9});
+}
 
 class ParamNoise {
  public:

@@ -6,6 +6,7 @@
 #include <oneapi/tbb/parallel_for.h>
 
 #include "common/error.h"
+#include "rl/checkpoint_io.h"
 
 namespace apb::rl {
 
@@ -122,6 +123,51 @@ void MultiTaskReplay::SampleStacked(std::span<Rng> rngs, StackedBatch* out) cons
     buffers_[k].Sample(static_cast<int>(b), rngs[k], &out->obs[row * od], &out->action[row * ad],
                        &out->reward[row], &out->next_obs[row * od], &out->not_terminated[row]);
   });
+}
+
+void MultiTaskReplay::Save(h5::File& f, const std::string& group) const {
+  for (int k = 0; k < num_tasks(); ++k) {
+    const ReplayBuffer& b = buffers_[k];
+    const std::string g = group + "/" + std::to_string(k);
+    const size_t rows = static_cast<size_t>(b.size());
+    const hsize_t hr = rows, ds = b.obs_dim(), da = b.act_dim();
+    WriteVector(f, g + "/cursor", std::vector<int64_t>{b.size(), b.next_index(), b.total_added()});
+    f.Write<float>(g + "/obs", b.obs().first(rows * ds), {hr, ds});
+    f.Write<float>(g + "/action", b.action().first(rows * da), {hr, da});
+    f.Write<float>(g + "/reward", b.reward().first(rows), {hr});
+    f.Write<float>(g + "/next_obs", b.next_obs().first(rows * ds), {hr, ds});
+    f.Write<uint8_t>(g + "/terminated", b.terminated().first(rows), {hr});
+    f.Write<uint8_t>(g + "/truncated", b.truncated().first(rows), {hr});
+  }
+}
+
+void MultiTaskReplay::Load(const h5::File& f, const std::string& group) {
+  struct Rows {
+    std::vector<int64_t> cursor;
+    std::vector<float> obs, action, reward, next_obs;
+    std::vector<uint8_t> terminated, truncated;
+  };
+  std::vector<Rows> all(num_tasks());
+  for (int k = 0; k < num_tasks(); ++k) {
+    const ReplayBuffer& b = buffers_[k];
+    const std::string g = group + "/" + std::to_string(k);
+    Rows& r = all[k];
+    r.cursor = ReadVector<int64_t>(f, g + "/cursor", {3});
+    if (r.cursor[0] < 0 || r.cursor[0] > b.capacity())
+      f.Fail(g + "/cursor", "size " + std::to_string(r.cursor[0]) + " outside the buffer's capacity");
+    const hsize_t rows = r.cursor[0], ds = b.obs_dim(), da = b.act_dim();
+    r.obs = ReadVector<float>(f, g + "/obs", {rows, ds});
+    r.action = ReadVector<float>(f, g + "/action", {rows, da});
+    r.reward = ReadVector<float>(f, g + "/reward", {rows});
+    r.next_obs = ReadVector<float>(f, g + "/next_obs", {rows, ds});
+    r.terminated = ReadVector<uint8_t>(f, g + "/terminated", {rows});
+    r.truncated = ReadVector<uint8_t>(f, g + "/truncated", {rows});
+  }
+  for (int k = 0; k < num_tasks(); ++k) {
+    Rows& r = all[k];
+    buffers_[k].Restore(r.cursor[0], r.cursor[1], r.cursor[2], r.obs, r.action, r.reward,
+                        r.next_obs, r.terminated, r.truncated);
+  }
 }
 
 }  // namespace apb::rl

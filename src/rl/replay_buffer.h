@@ -5,9 +5,14 @@
 
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "common/rng.h"
+
+namespace apb::h5 {
+class File;
+}
 
 namespace apb::rl {
 
@@ -81,6 +86,12 @@ class MultiTaskReplay {
   // Fills `out` with out.batch rows per task, task k drawing from rngs[k]; parallel over tasks,
   // identical for any thread count.
   void SampleStacked(std::span<Rng> rngs, StackedBatch* out) const;
+
+  // Checkpoint state: the filled rows of every buffer and its cursor, task k in <group>/<k>/
+  // ({cursor (3: size, next, total), obs, action, reward, next_obs, terminated, truncated}).
+  // Load reads and checks every task's part before it changes any buffer.
+  void Save(h5::File& f, const std::string& group) const;
+  void Load(const h5::File& f, const std::string& group);
 
   int num_tasks() const { return static_cast<int>(buffers_.size()); }
   const ReplayBuffer& task(int k) const { return buffers_[k]; }

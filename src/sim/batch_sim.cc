@@ -52,20 +52,7 @@ BatchSim::BatchSim(const BatchSimConfig& config) : config_(config) {
   frame_skip_ = family_->FrameSkip();
   compute_contact_forces_ = config_.options.contact_forces && family_->UsesContactForces();
 
-  // tasks that change dynamics get one model copy per distinct parameter; others share one
-  env_model_.assign(num_envs_, nominal_.get());
-  if (family_->ChangesDynamics()) {
-    std::map<double, const mjModel*> by_param;
-    for (int i = 0; i < num_envs_; ++i) {
-      auto [it, fresh] = by_param.emplace(params_[i], nullptr);
-      if (fresh) {
-        task_models_.push_back(CopyModel(*nominal_));
-        family_->ApplyParam(params_[i], config_.options, *nominal_, task_models_.back().get());
-        it->second = task_models_.back().get();
-      }
-      env_model_[i] = it->second;
-    }
-  }
+  AssignModels();
   for (int i = 0; i < num_envs_; ++i) {
     data_.push_back(MakeData(*env_model_[i]));
     rng_.emplace_back(config_.seed, static_cast<uint64_t>(i));
@@ -87,6 +74,40 @@ BatchSim::BatchSim(const BatchSimConfig& config) : config_(config) {
 }
 
 BatchSim::~BatchSim() = default;
+
+// Tasks that change dynamics get one model copy per distinct parameter (kept from before where
+// the parameter was already in use); the others share the nominal model.
+void BatchSim::AssignModels() {
+  env_model_.assign(num_envs_, nominal_.get());
+  if (!family_->ChangesDynamics()) return;
+  std::map<double, ModelPtr> models;
+  for (int i = 0; i < num_envs_; ++i) {
+    auto [it, fresh] = models.emplace(params_[i], nullptr);
+    if (fresh) {
+      auto old = task_models_.find(params_[i]);
+      if (old != task_models_.end()) {
+        it->second = std::move(old->second);
+      } else {
+        it->second = CopyModel(*nominal_);
+        family_->ApplyParam(params_[i], config_.options, *nominal_, it->second.get());
+      }
+    }
+    env_model_[i] = it->second.get();
+  }
+  task_models_ = std::move(models);
+}
+
+void BatchSim::SetParams(std::span<const double> params) {
+  if (params.size() != static_cast<size_t>(num_envs_)) {
+    throw Error("BatchSim::SetParams(" + family_->Name() + "): " + std::to_string(params.size()) +
+                " parameters for " + std::to_string(num_envs_) + " environments");
+  }
+  for (double p : params) family_->ValidateParam(p);
+  params_.assign(params.begin(), params.end());
+  config_.params = params_;
+  AssignModels();  // every copy of the nominal model has its sizes, so the mjData stay valid
+  Reset();
+}
 
 void BatchSim::Reset() {
   arena_->execute([&] {
@@ -142,7 +163,8 @@ void BatchSim::StepEnv(int env, std::span<const float> actions) {
                        ? NAN
                        : family_->Reward(m, d, before, {ctrl, static_cast<size_t>(act_dim_)},
                                          params_[env], dt);
-  const bool term = std::isfinite(r) && family_->Terminated(m, d);
+  const bool term =
+      std::isfinite(r) && !config_.options.never_terminate && family_->Terminated(m, d);
   const bool trunc = !term && episode_steps_[env] + 1 >= horizon_;
   // observe into final_row first, so a bad observation never overwrites the last good one
   if (std::isfinite(r)) Observe(env, final_row);

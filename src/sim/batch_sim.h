@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <span>
 #include <string>
@@ -61,6 +62,12 @@ class BatchSim {
   // Starts a new episode in every environment and fills obs().
   void Reset();
 
+  // New task parameters, one per environment, without rebuilding the batch (meta-RL draws
+  // fresh tasks every meta-iteration); then Reset(). Families that change dynamics keep one
+  // model per distinct parameter, built here on the calling thread; models no longer used are
+  // released. Throws apb::Error, changing nothing, for a bad count or parameter.
+  void SetParams(std::span<const double> params);
+
   // Applies one action row per environment (clipped to the control range), runs frame_skip
   // substeps in each, and fills the outputs below. Environments whose episode ended
   // (terminated or truncated) are reset at once: their final observation goes to final_obs()
@@ -97,6 +104,7 @@ class BatchSim {
   void Reobserve(int env);
 
  private:
+  void AssignModels();
   void StepEnv(int env, std::span<const float> actions);
   void EndEpisode(int env, double reward, bool term, bool trunc);
   void ResetEnv(int env);
@@ -107,7 +115,7 @@ class BatchSim {
   int num_envs_, obs_dim_, act_dim_, horizon_, frame_skip_;
   std::vector<double> params_;               // (num_envs)
   ModelPtr nominal_;                         // the family's model as loaded
-  std::vector<ModelPtr> task_models_;        // one copy per distinct parameter, if dynamics change
+  std::map<double, ModelPtr> task_models_;   // one copy per distinct parameter, if dynamics change
   std::vector<const mjModel*> env_model_;    // (num_envs) model each environment runs
   std::vector<DataPtr> data_;                // (num_envs)
   std::vector<Rng> rng_;                     // (num_envs)

@@ -19,6 +19,9 @@ struct SimOptions {
   // Compute cfrc_ext with mj_rnePostConstraint (ant contact cost and ant-goal observation).
   // Off by default: the reference runs had these terms at zero (tasks.md §4).
   bool contact_forces = false;
+  // Episodes always run to the horizon: the family's termination rule is ignored (several
+  // meta-RL baselines assume fixed-length episodes; baselines.md §10).
+  bool never_terminate = false;
   // Rand-params scheme. kScalar: one α per task scales every mass, inertia (1.5^α) and
   // damping (1.3^α). kPerElement: the older rand_param_envs scheme, each element its own
   // exponent ~ U(-limit, limit), friction included, drawn from a stream keyed by the task

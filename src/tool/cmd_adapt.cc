@@ -10,11 +10,11 @@
 #include "common/error.h"
 #include "rl/adaptation.h"
 #include "rl/policy_file.h"
-#include "rl/td3_trainer.h"
+#include "rl/algos/td3_learner.h"
 #include "tool/commands.h"
 #include "tool/run_flags.h"
 #include "tool/run_output.h"
-#include "tool/td3_options.h"
+#include "tool/preset.h"
 
 namespace apb::tool {
 namespace {
@@ -30,19 +30,20 @@ struct AdaptFlags {
 // The adaptation protocol of apb.md §5 with cheetah-vel's values; presets set the others.
 rl::Td3RunConfig AdaptDefaults() {
   rl::Td3RunConfig c;
-  c.family = "cheetah-vel";
-  c.params = {-2.0};
-  c.steps = 50000;
-  c.start_steps = 0;
-  c.block_episodes = 10;
-  c.block_updates = 2000;
-  c.explore = "param";
-  c.param_noise.sigma = 0.005;
-  c.reset.every_episodes = 15;
-  c.reset.init_scale = 0.001;  // also the policy initialization coefficient
-  c.td3.batch_size = 512;
-  c.td3.actor_lr = 1e-4f;
-  c.td3.critic_lr = 3e-4f;  // the printed 0.05 stays selectable (td3.critic_lr)
+  c.loop.family = "cheetah-vel";
+  c.loop.params = {-2.0};
+  c.loop.steps = 50000;
+  c.loop.start_steps = 0;
+  c.loop.block_episodes = 10;
+  c.loop.block_updates = 2000;
+  rl::Td3LearnerConfig& l = c.learner;
+  l.explore = "param";
+  l.param_noise.sigma = 0.005;
+  l.reset.every_episodes = 15;
+  l.reset.init_scale = 0.001;  // also the policy initialization coefficient
+  l.td3.batch_size = 512;
+  l.td3.actor_lr = 1e-4f;
+  l.td3.critic_lr = 3e-4f;  // the printed 0.05 stays selectable (td3.critic_lr)
   return c;
 }
 
@@ -50,19 +51,23 @@ rl::Td3RunConfig ResolveConfig(const AdaptFlags& f, CLI::App* cmd) {
   rl::Td3RunConfig c = AdaptDefaults();
   {
     Preset preset = Preset::LoadWithOverrides(f.preset, f.run.sets, "adapt");
-    ApplyTd3Preset(preset, &c, "adapt");
+    ApplyPreset(preset, &c, "adapt");
     preset.CheckAllKeysUsed({"meta_train"});
   }
   auto given = [&](const char* flag) { return cmd->count(flag) > 0; };
-  if (given("--family")) c.family = f.family;
+  if (given("--seeds") && (f.seeds < 1 || f.seeds > 4096))
+    throw Error("--seeds " + std::to_string(f.seeds) + ": must be in [1, 4096]");
+  if (given("--family")) c.loop.family = f.family;
   if (given("--param") || given("--seeds"))
-    c.params.assign(f.seeds, given("--param") ? f.param : c.params.at(0));
-  ApplyRunFlags(*cmd, f.run, &c);
-  if (given("--explore")) c.explore = f.explore;
-  if (given("--param-noise")) c.param_noise.sigma = f.param_noise;
-  if (given("--init-scale")) c.reset.init_scale = f.init_scale;
-  if (given("--reset-every")) c.reset.every_episodes = f.reset_every;
-  if (f.scratch) c.reset.init_scale = 0.0;  // the baseline resets to a fan-in init
+    c.loop.params.assign(f.seeds, given("--param") ? f.param : c.loop.params.at(0));
+  ApplyRunFlags(*cmd, f.run, &c.loop, &c.learner.td3.batch_size);
+  rl::Td3LearnerConfig& l = c.learner;
+  if (given("--explore")) l.explore = f.explore;
+  if (given("--param-noise")) l.param_noise.sigma = f.param_noise;
+  if (given("--init-scale")) l.reset.init_scale = f.init_scale;
+  if (given("--reset-every")) l.reset.every_episodes = f.reset_every;
+  if (f.scratch) l.reset.init_scale = 0.0;  // the baseline resets to a fan-in init
+  ValidateFields(c, "apb adapt");
   return c;
 }
 
@@ -73,20 +78,22 @@ void Run(const AdaptFlags& f, CLI::App* cmd) {
   rl::Td3RunConfig config = ResolveConfig(f, cmd);
   if (!f.backbone.empty()) {
     const rl::LoadedPolicy meta = rl::LoadPolicy(f.backbone);  // its architecture
-    config.td3.hidden = meta.info.config.hidden;
+    config.learner.td3.hidden = meta.info.config.hidden;
   }
-  config.td3.shared_backbone = false;  // each seed is an independent learner
-  rl::Td3Trainer trainer(config);
+  config.learner.td3.shared_backbone = false;  // each seed is an independent learner
+  const std::unique_ptr<rl::OffPolicyLoop> loop = rl::MakeTd3Loop(config);
   const rl::AdaptMode adapt_mode = f.scratch           ? rl::AdaptMode::kScratch
                                    : f.random_backbone ? rl::AdaptMode::kRandomBackbone
                                                        : rl::AdaptMode::kMetaBackbone;
-  trainer.PrepareActor([&](nn::ApbPolicy& actor) {
-    rl::PrepareAdaptationActor(adapt_mode, f.backbone, config.reset.init_scale, config.seed,
-                               actor);
-  });
+  loop->learner_as<rl::Td3Learner>().PrepareActor(
+      [&](nn::ApbPolicy& actor) {
+        rl::PrepareAdaptationActor(adapt_mode, f.backbone, config.learner.reset.init_scale,
+                                   config.loop.seed, actor);
+      },
+      loop->explore_rngs());
   const char* mode = f.scratch ? "adapt-scratch" : f.random_backbone ? "adapt-random" : "adapt";
-  RunOutput out(RunDirectory(f.out, f.run), mode, trainer.config());
-  RunWithOutput(trainer, out, f.run);
+  const RunOutput out = RunOutput::For(RunDirectory(f.out, f.run), mode, config);
+  RunWithOutput(*loop, out, f.run);
 }
 
 }  // namespace

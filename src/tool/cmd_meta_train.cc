@@ -6,12 +6,12 @@
 #include <string>
 
 #include "common/error.h"
-#include "rl/td3_trainer.h"
+#include "rl/algos/td3_learner.h"
 #include "sim/registry.h"
 #include "tool/commands.h"
 #include "tool/run_flags.h"
 #include "tool/run_output.h"
-#include "tool/td3_options.h"
+#include "tool/preset.h"
 
 namespace apb::tool {
 namespace {
@@ -26,30 +26,34 @@ constexpr uint64_t kTaskSamplerStream = 0x7a5c'5a3d;
 
 void Run(const MetaTrainFlags& f, CLI::App* cmd) {
   rl::Td3RunConfig config;
-  config.family = "cheetah-vel";
-  config.steps = 200000;
-  config.start_steps = 10000;
+  config.loop.family = "cheetah-vel";
+  config.loop.steps = 200000;
+  config.loop.start_steps = 10000;
   {
     Preset preset = Preset::LoadWithOverrides(f.preset, f.run.sets, "meta_train");
-    ApplyTd3Preset(preset, &config, "meta_train");
+    ApplyPreset(preset, &config, "meta_train");
     preset.CheckAllKeysUsed({"adapt"});
   }
   auto given = [&](const char* flag) { return cmd->count(flag) > 0; };
-  if (given("--family")) config.family = f.family;
-  ApplyRunFlags(*cmd, f.run, &config);
-  if (f.tasks < 1) throw Error("--tasks must be >= 1");
+  if (given("--family")) config.loop.family = f.family;
+  ApplyRunFlags(*cmd, f.run, &config.loop, &config.learner.td3.batch_size);
+  if (f.tasks < 1 || f.tasks > 4096)
+    throw Error("--tasks " + std::to_string(f.tasks) + ": must be in [1, 4096]");
   // the family's own training tasks (cheetah-dir meta-trains on cheetah-vel tasks)
-  const sim::TaskFamily& family = sim::GetFamily(sim::GetFamily(config.family).MetaTrainFamily());
-  config.family = family.Name();
-  if (given("--tasks") || config.params.size() <= 1) {
-    Rng rng(config.seed, kTaskSamplerStream);
-    config.params = family.SampleTrainParams(f.tasks, rng);
+  const sim::TaskFamily& family =
+      sim::GetFamily(sim::GetFamily(config.loop.family).MetaTrainFamily());
+  config.loop.family = family.Name();
+  if (given("--tasks") || config.loop.params.size() <= 1) {
+    Rng rng(config.loop.seed, kTaskSamplerStream);
+    config.loop.params = family.SampleTrainParams(f.tasks, rng);
   }
-  config.td3.shared_backbone = true;
+  config.learner.td3.shared_backbone = true;
+  ValidateFields(config, "apb meta-train");
 
-  rl::Td3Trainer trainer(config);
-  RunOutput out(RunDirectory(f.out, f.run), "meta-train", trainer.config(), "backbone.h5");
-  RunWithOutput(trainer, out, f.run);
+  const std::unique_ptr<rl::OffPolicyLoop> loop = rl::MakeTd3Loop(config);
+  const RunOutput out =
+      RunOutput::For(RunDirectory(f.out, f.run), "meta-train", config, "backbone.h5");
+  RunWithOutput(*loop, out, f.run);
 }
 
 }  // namespace

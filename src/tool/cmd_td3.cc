@@ -2,18 +2,19 @@
 // lockstep. Writes DIR/config.toml, and after every evaluation DIR/curve.csv, DIR/curve.h5 and
 // DIR/policy.h5 (the actor, readable by rl::LoadPolicy).
 #include <algorithm>
+#include <filesystem>
 #include <memory>
 #include <string>
 
 #include "common/error.h"
 #include "rl/collect.h"
-#include "rl/td3_trainer.h"
+#include "rl/algos/td3_learner.h"
 #include "sim/registry.h"
 #include "storage/dataset.h"
 #include "tool/commands.h"
 #include "tool/run_flags.h"
 #include "tool/run_output.h"
-#include "tool/td3_options.h"
+#include "tool/preset.h"
 
 namespace apb::tool {
 namespace {
@@ -35,19 +36,22 @@ void Run(const Td3Flags& f, CLI::App* cmd) {
   rl::Td3RunConfig config;
   {
     Preset preset = Preset::LoadWithOverrides(f.preset, f.run.sets, "");
-    ApplyTd3Preset(preset, &config);
+    ApplyPreset(preset, &config);
     preset.CheckAllKeysUsed();
   }
   auto given = [&](const char* flag) { return cmd->count(flag) > 0; };
-  if (given("--family")) config.family = f.family;
+  if (given("--seeds") && (f.seeds < 1 || f.seeds > 4096))
+    throw Error("--seeds " + std::to_string(f.seeds) + ": must be in [1, 4096]");
+  if (given("--family")) config.loop.family = f.family;
   if (given("--param") || given("--seeds"))
-    config.params.assign(f.seeds, given("--param") ? f.param : config.params.at(0));
-  ApplyRunFlags(*cmd, f.run, &config);
-  if (given("--expl-noise")) config.expl_noise = f.expl_noise;
-  if (given("--explore")) config.explore = f.explore;
-  if (given("--param-noise")) config.param_noise.sigma = f.param_noise;
-  if (given("--reset-every")) config.reset.every_episodes = f.reset_every;
-  if (f.seeds < 1) throw Error("--seeds must be >= 1");
+    config.loop.params.assign(f.seeds, given("--param") ? f.param : config.loop.params.at(0));
+  ApplyRunFlags(*cmd, f.run, &config.loop, &config.learner.td3.batch_size);
+  rl::Td3LearnerConfig& l = config.learner;
+  if (given("--expl-noise")) l.expl_noise = f.expl_noise;
+  if (given("--explore")) l.explore = f.explore;
+  if (given("--param-noise")) l.param_noise.sigma = f.param_noise;
+  if (given("--reset-every")) l.reset.every_episodes = f.reset_every;
+  ValidateFields(config, "apb td3");
   if (f.dump.empty() && (given("--dump-compression") || given("--dump-checksum")))
     throw Error("--dump-compression and --dump-checksum need --dump");
   storage::DatasetOptions dump_layout = storage::DatasetOptions::FromLayout(
@@ -56,22 +60,24 @@ void Run(const Td3Flags& f, CLI::App* cmd) {
     throw Error("--dump cannot be combined with --resume: the dataset of the stopped run ends "
                 "where it stopped, not at its checkpoint");
   }
+  if (!f.dump.empty() && std::filesystem::is_directory(f.dump))
+    throw Error("--dump " + f.dump + ": is a directory; give a file name");
 
-  rl::Td3Trainer trainer(config);  // validates everything before anything runs
-  RunOutput out(RunDirectory(f.out, f.run), "td3", trainer.config());
+  const std::unique_ptr<rl::OffPolicyLoop> loop = rl::MakeTd3Loop(config);  // validates first
+  const RunOutput out = RunOutput::For(RunDirectory(f.out, f.run), "td3", config);
   std::unique_ptr<rl::TransitionDumper> dumper;
   if (!f.dump.empty()) {
-    const nn::ApbPolicyConfig& pc = trainer.td3().actor().config();
+    const nn::ApbPolicyConfig& pc = loop->learner_as<rl::Td3Learner>().td3().actor().config();
     // no chunk larger than a learner's whole run: HDF5 writes a partial chunk whole
     dump_layout.append.chunk_rows =
-        std::max<int64_t>(1, std::min(dump_layout.append.chunk_rows, trainer.config().steps));
+        std::max<int64_t>(1, std::min(dump_layout.append.chunk_rows, config.loop.steps));
     dumper = std::make_unique<rl::TransitionDumper>(
-        f.dump, config.family, trainer.config().params, trainer.config().seed,
+        f.dump, config.loop.family, config.loop.params, config.loop.seed,
         static_cast<int>(pc.obs_dim), static_cast<int>(pc.act_dim),
-        sim::GetFamily(config.family).Horizon(), dump_layout);
-    trainer.set_transition_sink([&](const rl::TransitionRows& r) { dumper->Add(r); });
+        sim::GetFamily(config.loop.family).Horizon(), dump_layout);
+    loop->set_transition_sink([&](const rl::TransitionRows& r) { dumper->Add(r); });
   }
-  RunWithOutput(trainer, out, f.run);
+  RunWithOutput(*loop, out, f.run);
   if (dumper) dumper->Close();
 }
 

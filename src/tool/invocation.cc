@@ -18,6 +18,17 @@ std::vector<std::string>& Recorded() {
 
 std::string CommandFile(const std::string& dir) { return dir + "/command.txt"; }
 
+// An argument that names an existing file by a relative path (a backbone, a preset file, a
+// dataset), made absolute so that the run can be resumed from any working directory.
+std::string Resolved(const std::string& arg) {
+  if (arg.empty() || arg.rfind("--", 0) == 0) return arg;
+  const bool looks_like_path = arg.find('/') != std::string::npos || arg.ends_with(".h5") ||
+                               arg.ends_with(".hdf5") || arg.ends_with(".toml");
+  std::error_code ec;
+  if (!looks_like_path || !std::filesystem::exists(arg, ec)) return arg;
+  return std::filesystem::absolute(arg, ec).lexically_normal().string();
+}
+
 }  // namespace
 
 void RecordInvocation(std::vector<std::string> args) { Recorded() = std::move(args); }
@@ -33,7 +44,7 @@ void WriteInvocation(const std::string& dir) {
     if (args[i].rfind("--resume=", 0) == 0) continue;
     if (args[i].find('\n') != std::string::npos)
       throw Error("argument " + std::to_string(i + 1) + " holds a line break; cannot record it");
-    text += args[i] + "\n";
+    text += Resolved(args[i]) + "\n";
   }
   storage::WriteTextFileAtomically(CommandFile(dir), text);
 }

@@ -36,6 +36,9 @@ Preset Preset::Load(const std::string& name_or_path) {
     }
     throw Error(msg);
   }
+  // a directory parses as an empty document, a FIFO never ends
+  if (!std::filesystem::is_regular_file(path))
+    throw Error("preset " + path + ": not a regular file");
   try {
     return Preset(toml::parse_file(path), path);
   } catch (const toml::parse_error& e) {

@@ -10,6 +10,8 @@
 
 #include <toml++/toml.h>
 
+#include "common/config_fields.h"
+
 namespace apb::tool {
 
 class Preset {
@@ -40,17 +42,48 @@ class Preset {
   // `ignored` sections (another command's part of a shared preset, e.g. "adapt").
   void CheckAllKeysUsed(const std::vector<std::string>& ignored = {}) const;
   const std::string& source() const { return source_; }
+  // Throws apb::Error "<source>: key '<key>': <what>".
+  [[noreturn]] void Fail(const std::string& key, const std::string& what) const;
 
  private:
   Preset(toml::table table, std::string source)
       : table_(std::move(table)), source_(std::move(source)) {}
   const toml::node* Find(const std::string& key);
   void Override(const std::string& section, const std::string& assignment);
-  [[noreturn]] void Fail(const std::string& key, const std::string& what) const;
 
   toml::table table_;
   std::string source_;
   std::set<std::string> used_;
 };
+
+// Reads the fields of a config's field table (common/config_fields.h) from a preset, below
+// `section` ("adapt": adapt.steps, adapt.td3.batch_size, ...); absent keys keep their value,
+// and a value outside the field's spec fails naming the file and the key.
+class PresetReader : public config_fields::Prefix {
+ public:
+  PresetReader(Preset& preset, const std::string& section)
+      : preset_(preset), base_(section.empty() ? "" : section + ".") {}
+  template <class T>
+  void Field(const char* name, T& value, const FieldSpec& spec) {
+    const std::string key = base_ + Key(name);
+    preset_.Get(key, &value);
+    const std::string why = config_fields::Violation(value, spec);
+    if (!why.empty()) preset_.Fail(key, config_fields::Format(value) + " " + why);
+  }
+  template <class Sub>
+  void Section(const char* name, Sub& sub) {
+    Enter(name, sub, *this);
+  }
+
+ private:
+  Preset& preset_;
+  std::string base_;
+};
+
+template <class Config>
+void ApplyPreset(Preset& preset, Config* config, const std::string& section = "") {
+  PresetReader reader(preset, section);
+  VisitFields(*config, reader);
+}
 
 }  // namespace apb::tool

@@ -24,6 +24,8 @@ void AddRunFlags(CLI::App* cmd, const char* unit, RunFlags* f) {
   cmd->add_option("--resume", f->resume,
                   "continue the run in this directory from its checkpoint (alone: with the "
                   "run's own command line)");
+  cmd->add_flag("--overwrite", f->overwrite,
+                "replace the run that --out already holds (default: refuse to mix two runs)");
 }
 
 std::string RunDirectory(const std::string& out, const RunFlags& f) {
@@ -36,15 +38,17 @@ std::string RunDirectory(const std::string& out, const RunFlags& f) {
   return f.resume;
 }
 
-void ApplyRunFlags(const CLI::App& cmd, const RunFlags& f, rl::Td3RunConfig* c) {
+void ApplyRunFlags(const CLI::App& cmd, const RunFlags& f, rl::OffPolicyConfig* c,
+                   int* batch_size) {
   if (f.checkpoint_every < 0) throw Error("--checkpoint-every must be >= 0");
+  if (f.overwrite && !f.resume.empty()) throw Error("--overwrite cannot be combined with --resume");
   auto given = [&](const char* flag) { return cmd.count(flag) > 0; };
   if (given("--steps")) c->steps = f.steps;
   if (given("--seed")) c->seed = f.seed;
   if (given("--start-steps")) c->start_steps = f.start_steps;
   if (given("--eval-every")) c->eval_every = f.eval_every;
   if (given("--eval-episodes")) c->eval_episodes = f.eval_episodes;
-  if (given("--batch")) c->td3.batch_size = f.batch;
+  if (given("--batch")) *batch_size = f.batch;
   if (given("--threads")) c->num_threads = f.threads;
 }
 

@@ -8,7 +8,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "rl/td3_trainer.h"
+#include "rl/off_policy_loop.h"
 
 namespace apb::tool {
 
@@ -19,6 +19,7 @@ struct RunFlags {
   int64_t checkpoint_every = 10000;  // steps between DIR/checkpoint.h5 writes; 0: none
   std::string resume;                // a run directory to continue from its checkpoint
   std::vector<std::string> sets;     // --set key=value preset overrides
+  bool overwrite = false;            // a fresh run may replace the run in --out
 };
 
 // `unit` names what a step counts for in the help ("learner", "task", "seed").
@@ -27,7 +28,9 @@ void AddRunFlags(CLI::App* cmd, const char* unit, RunFlags* flags);
 // The run directory: --out, or the --resume directory (they must agree if both are given).
 std::string RunDirectory(const std::string& out, const RunFlags& flags);
 
-// Overrides the fields of *config whose flags were given on the command line.
-void ApplyRunFlags(const CLI::App& cmd, const RunFlags& flags, rl::Td3RunConfig* config);
+// Overrides the fields of *loop (and the learner's *batch_size) whose flags were given on the
+// command line.
+void ApplyRunFlags(const CLI::App& cmd, const RunFlags& flags, rl::OffPolicyConfig* loop,
+                   int* batch_size);
 
 }  // namespace apb::tool

@@ -1,43 +1,52 @@
 // What every training command writes into its run directory: the resolved config and the
-// command line (once), after every evaluation the curve (CSV and HDF5) and the actor (policy
-// file), and every K steps a checkpoint to resume from (DIR/checkpoint.h5).
+// command line (once the run is known to start: a refused --resume changes nothing), after
+// every evaluation the curve (CSV and HDF5) and the policy file, every K steps a checkpoint to
+// resume from (DIR/checkpoint.h5), and the run's final files at the end. Typed on the
+// TrainingRun interface, so every learner gets the same plumbing.
 #pragma once
 
 #include <string>
 
-#include "rl/td3_trainer.h"
+#include "common/config_fields.h"
+#include "rl/training_run.h"
 #include "tool/run_flags.h"
 
 namespace apb::tool {
 
 class RunOutput {
  public:
-  // Creates `dir`, writes dir/config.toml and prints the config; `command` names the run kind.
-  RunOutput(std::string dir, std::string command, const rl::Td3RunConfig& config,
-            std::string policy_file = "policy.h5");
+  // `command` names the run kind ("td3", "meta-train", ...); config_toml is the resolved config
+  // and identity_toml the part of it a resumed run must match (common/config_fields.h).
+  RunOutput(std::string dir, std::string command, std::string config_toml,
+            std::string identity_toml, std::string policy_file = "policy.h5");
 
-  // The curve so far and the current actor.
-  void Write(rl::Td3Trainer& trainer) const;
-  // dir/replay_states.h5: up to `per_task` states of every task's replay buffer, evenly spaced
-  // through it (the inputs of `apb coverage`).
-  void WriteReplayStates(const rl::Td3Trainer& trainer, int64_t per_task) const;
+  // A config's two TOML forms from its field table.
+  template <class Config>
+  static RunOutput For(std::string dir, std::string command, const Config& config,
+                       std::string policy_file = "policy.h5") {
+    const std::string header = "resolved configuration of an apb " + command + " run";
+    return RunOutput(std::move(dir), command, ConfigToToml(config, header),
+                     ConfigToToml(config, header, /*identity_only=*/true), std::move(policy_file));
+  }
+
+  // Before a fresh run (no --resume): refuses a directory that holds another run's files
+  // unless `overwrite`, which removes them. Then creates the directory, writes config.toml and
+  // command.txt, and prints the config.
+  void Begin(bool resumed, bool overwrite) const;
+  // The curve so far and the current policy.
+  void Write(const rl::TrainingRun& run) const;
 
   const std::string& dir() const { return dir_; }
   const std::string& config_toml() const { return toml_; }
   std::string checkpoint_path() const { return dir_ + "/checkpoint.h5"; }
-  // What a checkpoint records of its run: the command and the resolved config.
-  std::string run_description() const;
-  // The part of a run description a resumed run must match: all but the thread count
-  // (results are the same for any) and the step budget (a run may be extended).
-  static std::string RunIdentity(const std::string& description);
+  rl::RunDescription description() const;
 
  private:
-  std::string dir_, command_, toml_, policy_file_;
+  std::string dir_, command_, toml_, identity_, policy_file_;
 };
 
-// Runs the trainer to the end with a progress line, writing `out` after every evaluation, a
-// checkpoint every flags.checkpoint_every steps and the replay-state sample at the end, and
-// prints the final evaluation. With flags.resume, first loads out's checkpoint.
-void RunWithOutput(rl::Td3Trainer& trainer, const RunOutput& out, const RunFlags& flags);
+// Runs `run` to the end with a progress line and the files above. With flags.resume, first
+// loads the checkpoint of out's directory (a refusal changes nothing on disk).
+void RunWithOutput(rl::TrainingRun& run, const RunOutput& out, const RunFlags& flags);
 
 }  // namespace apb::tool

@@ -5,7 +5,8 @@
 
 #include "rl/policy_file.h"
 #include "rl/task_slices.h"
-#include "rl/td3_trainer.h"
+#include "rl/algos/td3_learner.h"
+#include "td3_run.h"
 
 namespace apb::rl {
 namespace {
@@ -20,42 +21,42 @@ std::vector<float> GroupValues(const nn::ApbPolicy& p, int group) {
 
 Td3RunConfig Small(std::vector<double> params, bool shared) {
   Td3RunConfig r;
-  r.family = "point-reach";
-  r.params = std::move(params);
-  r.steps = 600;
-  r.start_steps = 100;
-  r.eval_every = 300;
-  r.eval_episodes = 1;
-  r.buffer_size = 2000;
-  r.td3.hidden = {32, 32};
-  r.td3.batch_size = 32;
-  r.td3.shared_backbone = shared;
+  r.loop.family = "point-reach";
+  r.loop.params = std::move(params);
+  r.loop.steps = 600;
+  r.loop.start_steps = 100;
+  r.loop.eval_every = 300;
+  r.loop.eval_episodes = 1;
+  r.loop.buffer_size = 2000;
+  r.learner.td3.hidden = {32, 32};
+  r.learner.td3.batch_size = 32;
+  r.learner.td3.shared_backbone = shared;
   return r;
 }
 
 TEST(AdaptationTest, MetaBackboneIsLoadedAndStaysBitIdentical) {
-  Td3Trainer meta(Small({0.3, 1.2, 2.5}, true));
-  meta.Run(nullptr);
+  const Td3Run meta(Small({0.3, 1.2, 2.5}, true));
+  meta.loop->Run(nullptr);
   const std::string path = testing::TempDir() + "/meta_backbone.h5";
   const nn::ApbPolicy& meta_actor = meta.td3().actor();
   SavePolicy(path, meta_actor, {meta_actor.config(), "point-reach", {0.3, 1.2, 2.5}});
   const std::vector<float> backbone = GroupValues(meta_actor, meta_actor.backbone_group());
 
   Td3RunConfig a = Small({4.7}, false);
-  a.block_episodes = 2;
-  a.block_updates = 50;
-  a.start_steps = 0;
-  a.explore = "param";
-  a.reset.every_episodes = 4;
-  a.reset.init_scale = 0.01;
-  Td3Trainer adapt(a);
+  a.loop.block_episodes = 2;
+  a.loop.block_updates = 50;
+  a.loop.start_steps = 0;
+  a.learner.explore = "param";
+  a.learner.reset.every_episodes = 4;
+  a.learner.reset.init_scale = 0.01;
+  const Td3Run adapt(a);
   adapt.PrepareActor([&](nn::ApbPolicy& actor) {
     PrepareAdaptationActor(AdaptMode::kMetaBackbone, path, 0.01, 7, actor);
   });
   nn::ApbPolicy& actor = adapt.td3().actor();
   EXPECT_EQ(GroupValues(actor, actor.backbone_group()), backbone);
   const std::vector<float> adapters0 = GroupValues(actor, actor.adapter_group());
-  adapt.Run(nullptr);
+  adapt.loop->Run(nullptr);
   EXPECT_EQ(GroupValues(actor, actor.backbone_group()), backbone);           // frozen
   EXPECT_EQ(GroupValues(adapt.td3().actor_target(), actor.backbone_group()), backbone);
   EXPECT_NE(GroupValues(actor, actor.adapter_group()), adapters0);           // g, h trained
@@ -63,11 +64,11 @@ TEST(AdaptationTest, MetaBackboneIsLoadedAndStaysBitIdentical) {
 }
 
 TEST(AdaptationTest, EverySeedGetsTheMetaBackbone) {
-  Td3Trainer meta(Small({0.3, 1.2}, true));
+  const Td3Run meta(Small({0.3, 1.2}, true));
   const std::string path = testing::TempDir() + "/meta_backbone_seeds.h5";
   const nn::ApbPolicy& meta_actor = meta.td3().actor();
   SavePolicy(path, meta_actor, {meta_actor.config(), "point-reach", {0.3, 1.2}});
-  Td3Trainer adapt(Small({4.7, 4.7, 4.7}, false));  // three independent seeds
+  const Td3Run adapt(Small({4.7, 4.7, 4.7}, false));  // three independent seeds
   adapt.PrepareActor([&](nn::ApbPolicy& actor) {
     PrepareAdaptationActor(AdaptMode::kMetaBackbone, path, 0.01, 7, actor);
   });
@@ -83,18 +84,18 @@ TEST(AdaptationTest, EverySeedGetsTheMetaBackbone) {
 TEST(AdaptationTest, RandomBackboneStaysFrozenAndScratchTrainsEverything) {
   for (AdaptMode mode : {AdaptMode::kRandomBackbone, AdaptMode::kScratch}) {
     Td3RunConfig a = Small({4.7}, false);
-    Td3Trainer t(a);
+    const Td3Run t(a);
     t.PrepareActor([&](nn::ApbPolicy& actor) { PrepareAdaptationActor(mode, "", 0.01, 3, actor); });
     nn::ApbPolicy& actor = t.td3().actor();
     const std::vector<float> before = GroupValues(actor, actor.backbone_group());
-    t.Run(nullptr);
+    t.loop->Run(nullptr);
     const bool moved = GroupValues(actor, actor.backbone_group()) != before;
     EXPECT_EQ(moved, mode == AdaptMode::kScratch);
   }
 }
 
 TEST(AdaptationTest, MissingBackboneFileIsAClearError) {
-  Td3Trainer t(Small({4.7}, false));
+  const Td3Run t(Small({4.7}, false));
   EXPECT_THROW(t.PrepareActor([](nn::ApbPolicy& actor) {
     PrepareAdaptationActor(AdaptMode::kMetaBackbone, "/no/backbone.h5", 0.01, 1, actor);
   }), Error);

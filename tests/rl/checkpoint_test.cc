@@ -1,4 +1,4 @@
-// Td3Trainer checkpoints: a run killed after a checkpoint and resumed from it ends
+// Off-policy loop checkpoints (TD3 learner): a run killed after a checkpoint and resumed from it ends
 // bit-identical to the run that was never interrupted (networks, targets, Adam moments,
 // replay buffers, curve), for both exploration protocols, the block schedule with resets, a
 // shared backbone and a contact-rich family; bad checkpoints are refused with clear errors.
@@ -10,7 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "common/expect_error.h"
-#include "rl/td3_trainer.h"
+#include "rl/algos/td3_learner.h"
 
 namespace apb::rl {
 namespace {
@@ -31,26 +31,27 @@ struct Outcome {
 
 std::vector<float> Values(const nn::ParamSet& p) { return {p.values().begin(), p.values().end()}; }
 
-Outcome OutcomeOf(Td3Trainer& t) {
+Outcome OutcomeOf(OffPolicyLoop& t) {
   Outcome o;
+  Td3Learner& l = t.learner_as<Td3Learner>();
   for (const EvalPoint& p : t.curve()) {
     o.curve_steps.push_back(p.step);
     o.curve_returns.insert(o.curve_returns.end(), p.returns.begin(), p.returns.end());
   }
-  o.actor = Values(t.td3().actor().params());
-  o.actor_target = Values(t.td3().actor_target().params());
-  o.critic = Values(t.td3().critic().params());
-  o.critic_target = Values(t.td3().critic_target().params());
-  o.actor_m = {t.td3().actor_adam().m().begin(), t.td3().actor_adam().m().end()};
-  o.critic_v = {t.td3().critic_adam().v().begin(), t.td3().critic_adam().v().end()};
+  o.actor = Values(l.td3().actor().params());
+  o.actor_target = Values(l.td3().actor_target().params());
+  o.critic = Values(l.td3().critic().params());
+  o.critic_target = Values(l.td3().critic_target().params());
+  o.actor_m = {l.td3().actor_adam().m().begin(), l.td3().actor_adam().m().end()};
+  o.critic_v = {l.td3().critic_adam().v().begin(), l.td3().critic_adam().v().end()};
   for (int k = 0; k < t.replay().num_tasks(); ++k) {
     const ReplayBuffer& b = t.replay().task(k);
     o.replay_obs.insert(o.replay_obs.end(), b.obs().begin(), b.obs().end());
     o.replay_reward.insert(o.replay_reward.end(), b.reward().begin(), b.reward().end());
     o.episodes.push_back(t.episodes(k));
-    if (t.param_noise()) o.sigma.push_back(t.param_noise()->sigma(k));
+    if (l.param_noise()) o.sigma.push_back(l.param_noise()->sigma(k));
   }
-  o.updates = t.td3().num_updates();
+  o.updates = l.td3().num_updates();
   return o;
 }
 
@@ -61,47 +62,50 @@ std::string TempPath(const std::string& name) {
       .string();
 }
 
+// A run description whose identity is the description itself.
+RunDescription Described(const std::string& d) { return {d, d}; }
+
 // Runs `config` with a checkpoint every `every` steps, kills it at `kill_at`, resumes a fresh
 // trainer from the last checkpoint and returns how the resumed run ends.
 Outcome KillAndResume(const Td3RunConfig& config, int64_t every, int64_t kill_at,
                       const std::string& path) {
   {
-    Td3Trainer doomed(config);
-    doomed.set_checkpoint_hook(every, [&] { doomed.SaveCheckpoint(path, "run"); });
-    EXPECT_THROW(doomed.Run(
-                     [&](const Td3Progress& p) {
+    const auto doomed = MakeTd3Loop(config);
+    doomed->set_checkpoint_hook(every, [&] { doomed->SaveCheckpoint(path, Described("run")); });
+    EXPECT_THROW(doomed->Run(
+                     [&](const RunProgress& p) {
                        if (p.step >= kill_at) throw Killed{};
                      },
                      {}, /*progress_seconds=*/0.0),
                  Killed);
   }
-  Td3Trainer resumed(config);
-  resumed.LoadCheckpoint(path, "run");
-  EXPECT_EQ(resumed.step(), kill_at / every * every);
-  resumed.Run(nullptr);
+  const auto resumed = MakeTd3Loop(config);
+  resumed->LoadCheckpoint(path, Described("run"));
+  EXPECT_EQ(resumed->step(), kill_at / every * every);
+  resumed->Run(nullptr);
   std::filesystem::remove(path);
-  return OutcomeOf(resumed);
+  return OutcomeOf(*resumed);
 }
 
 Outcome Uninterrupted(const Td3RunConfig& config) {
-  Td3Trainer t(config);
-  t.Run(nullptr);
-  return OutcomeOf(t);
+  const auto t = MakeTd3Loop(config);
+  t->Run(nullptr);
+  return OutcomeOf(*t);
 }
 
 Td3RunConfig PointReach() {
   Td3RunConfig r;
-  r.family = "point-reach";
-  r.params = {0.5, 2.0};
-  r.steps = 600;
-  r.start_steps = 150;
-  r.eval_every = 200;
-  r.eval_episodes = 2;
-  r.buffer_size = 250;  // the rings wrap before the kill
-  r.seed = 4;
-  r.num_threads = 2;
-  r.td3.hidden = {16, 16};
-  r.td3.batch_size = 16;
+  r.loop.family = "point-reach";
+  r.loop.params = {0.5, 2.0};
+  r.loop.steps = 600;
+  r.loop.start_steps = 150;
+  r.loop.eval_every = 200;
+  r.loop.eval_episodes = 2;
+  r.loop.buffer_size = 250;  // the rings wrap before the kill
+  r.loop.seed = 4;
+  r.loop.num_threads = 2;
+  r.learner.td3.hidden = {16, 16};
+  r.learner.td3.batch_size = 16;
   return r;
 }
 
@@ -112,83 +116,80 @@ TEST(CheckpointTest, ActionNoiseRunResumesBitIdentically) {
 
 TEST(CheckpointTest, ParamNoiseBlocksAndResetsResumeBitIdentically) {
   Td3RunConfig r = PointReach();
-  r.explore = "param";
-  r.param_noise.sigma = 0.05;
-  r.param_noise.adaptive = true;
-  r.param_noise.adapt_every = 10;
-  r.reset.every_episodes = 3;
-  r.block_episodes = 2;  // 50-step episodes: blocks of 100 steps, then 40 updates
-  r.block_updates = 40;
+  r.learner.explore = "param";
+  r.learner.param_noise.sigma = 0.05;
+  r.learner.param_noise.adaptive = true;
+  r.learner.param_noise.adapt_every = 10;
+  r.learner.reset.every_episodes = 3;
+  r.loop.block_episodes = 2;  // 50-step episodes: blocks of 100 steps, then 40 updates
+  r.loop.block_updates = 40;
   // killed mid-block: the resumed run must finish that block exactly as the original did
   EXPECT_EQ(KillAndResume(r, 130, 440, TempPath("param")), Uninterrupted(r));
 }
 
 TEST(CheckpointTest, SharedBackboneOnAContactRichFamilyResumesBitIdentically) {
   Td3RunConfig r;
-  r.family = "ant-dir";
-  r.params = {0.3, 2.5, 4.0};
-  r.steps = 160;
-  r.start_steps = 60;
-  r.eval_every = 80;
-  r.eval_episodes = 1;
-  r.buffer_size = 1000;
-  r.seed = 9;
-  r.num_threads = 2;
-  r.td3.shared_backbone = true;
-  r.td3.hidden = {16, 16};
-  r.td3.batch_size = 8;
+  r.loop.family = "ant-dir";
+  r.loop.params = {0.3, 2.5, 4.0};
+  r.loop.steps = 160;
+  r.loop.start_steps = 60;
+  r.loop.eval_every = 80;
+  r.loop.eval_episodes = 1;
+  r.loop.buffer_size = 1000;
+  r.loop.seed = 9;
+  r.loop.num_threads = 2;
+  r.learner.td3.shared_backbone = true;
+  r.learner.td3.hidden = {16, 16};
+  r.learner.td3.batch_size = 8;
   EXPECT_EQ(KillAndResume(r, 50, 120, TempPath("ant")), Uninterrupted(r));
 }
 
 TEST(CheckpointTest, AFinishedRunExtendedToALargerBudgetEqualsTheLongerRun) {
   Td3RunConfig shorter = PointReach();
-  shorter.steps = 400;  // a multiple of eval_every: no extra final evaluation
+  shorter.loop.steps = 400;  // a multiple of eval_every: no extra final evaluation
   const std::string path = TempPath("extend");
   {
-    Td3Trainer t(shorter);
-    t.set_checkpoint_hook(1000, [&] { t.SaveCheckpoint(path, "run"); });  // only the end state
-    t.Run(nullptr);
+    const auto t = MakeTd3Loop(shorter);
+    // only the end state
+    t->set_checkpoint_hook(1000, [&] { t->SaveCheckpoint(path, Described("run")); });
+    t->Run(nullptr);
   }
   const Td3RunConfig longer = PointReach();
-  Td3Trainer extended(longer);
-  extended.LoadCheckpoint(path, "run");
-  EXPECT_EQ(extended.step(), 400);
-  extended.Run(nullptr);
-  EXPECT_EQ(OutcomeOf(extended), Uninterrupted(longer));
+  const auto extended = MakeTd3Loop(longer);
+  extended->LoadCheckpoint(path, Described("run"));
+  EXPECT_EQ(extended->step(), 400);
+  extended->Run(nullptr);
+  EXPECT_EQ(OutcomeOf(*extended), Uninterrupted(longer));
 
   // the budget can grow, not shrink below the checkpoint
   Td3RunConfig tiny = PointReach();
-  tiny.steps = 300;
-  Td3Trainer too_short(tiny);
-  testing::ExpectErrorMentions([&] { too_short.LoadCheckpoint(path, "run"); },
-                               "the checkpoint is at step 400, past this run's budget of 300");
-  // an identity function decides what must match
-  Td3Trainer renamed(longer);
-  renamed.LoadCheckpoint(path, "run, other budget",
-                         [](const std::string& d) { return d.substr(0, 3); });
+  tiny.loop.steps = 300;
+  testing::ExpectErrorMentions(
+      [&] { MakeTd3Loop(tiny)->LoadCheckpoint(path, Described("run")); },
+      "the checkpoint is at step 400, past this run's budget of 300");
+  // the identity decides what must match, not the description
+  MakeTd3Loop(longer)->LoadCheckpoint(path, {"run, other budget", "run"});
   std::filesystem::remove(path);
 }
 
 TEST(CheckpointTest, RefusesAnotherRunAMissingFileAndCorruptData) {
   const Td3RunConfig r = PointReach();
   const std::string path = TempPath("bad");
-  Td3Trainer t(r);
-  t.SaveCheckpoint(path, "steps = 600\nseed = 4\n");
-  Td3Trainer other(r);
-  testing::ExpectErrorMentions([&] { other.LoadCheckpoint(path, "steps = 600\nseed = 5\n"); },
-                               "'seed = 4' in the checkpoint, 'seed = 5' now");
-  testing::ExpectErrorMentions([&] { other.LoadCheckpoint(path + ".none", "x"); },
+  const RunDescription run = Described("steps = 600\nseed = 4\n");
+  MakeTd3Loop(r)->SaveCheckpoint(path, run);
+  const auto other = MakeTd3Loop(r);
+  testing::ExpectErrorMentions(
+      [&] { other->LoadCheckpoint(path, Described("steps = 600\nseed = 5\n")); },
+      "'seed = 4' in the checkpoint, 'seed = 5' now");
+  testing::ExpectErrorMentions([&] { other->LoadCheckpoint(path + ".none", run); },
                                path + ".none not found");
   Td3RunConfig three = r;
-  three.params = {0.5, 2.0, 1.0};
-  Td3Trainer bigger(three);
-  testing::ExpectErrorMentions(
-      [&] { bigger.LoadCheckpoint(path, "steps = 600\nseed = 4\n"); }, path);
+  three.loop.params = {0.5, 2.0, 1.0};
+  testing::ExpectErrorMentions([&] { MakeTd3Loop(three)->LoadCheckpoint(path, run); }, path);
 
   // a crash in the middle of writing the next checkpoint leaves this one loadable
   { std::ofstream(path + ".tmp") << "half a file"; }
-  Td3Trainer fine(r);
-  fine.LoadCheckpoint(path, "steps = 600\nseed = 4\n");
+  MakeTd3Loop(r)->LoadCheckpoint(path, run);
 
   // overwritten blocks in the body of the file fail a checksum or a format check (one block
   // could land in unused space; four cannot all miss the simulator and network data)
@@ -201,9 +202,7 @@ TEST(CheckpointTest, RefusesAnotherRunAMissingFileAndCorruptData) {
       f.write(junk.data(), static_cast<std::streamsize>(junk.size()));
     }
   }
-  Td3Trainer corrupt(r);
-  testing::ExpectErrorMentions([&] { corrupt.LoadCheckpoint(path, "steps = 600\nseed = 4\n"); },
-                               path);
+  testing::ExpectErrorMentions([&] { MakeTd3Loop(r)->LoadCheckpoint(path, run); }, path);
   std::filesystem::remove(path);
   std::filesystem::remove(path + ".tmp");
 }

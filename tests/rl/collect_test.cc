@@ -2,6 +2,8 @@
 // any thread count, one-task extraction, and dumping a TD3 run's transitions per learner.
 #include "rl/collect.h"
 
+#include "rl/algos/td3_learner.h"
+
 #include <cstring>
 #include <filesystem>
 
@@ -97,26 +99,27 @@ TEST(CollectTest, ExtractTaskActsLikeThatTaskOfTheFullPolicy) {
 
 TEST(CollectTest, DumperWritesEveryTd3TransitionPerLearner) {
   Td3RunConfig r;
-  r.family = "point-reach";
-  r.params = {0.0, 1.0};
-  r.steps = r.start_steps = 120;  // random actions only: fast
-  r.eval_every = 1000;
-  r.eval_episodes = 1;
-  r.buffer_size = 1000;
-  r.td3.hidden = {16, 16};
-  Td3Trainer trainer(r);
+  r.loop.family = "point-reach";
+  r.loop.params = {0.0, 1.0};
+  r.loop.steps = r.loop.start_steps = 120;  // random actions only: fast
+  r.loop.eval_every = 1000;
+  r.loop.eval_episodes = 1;
+  r.loop.buffer_size = 1000;
+  r.learner.td3.hidden = {16, 16};
+  const auto trainer = MakeTd3Loop(r);
+  const nn::ApbPolicyConfig& pc = trainer->learner_as<Td3Learner>().td3().actor().config();
   const std::string path = Path("dump.h5");
-  TransitionDumper dumper(path, r.family, r.params, r.seed, trainer.td3().actor().config().obs_dim,
-                          trainer.td3().actor().config().act_dim, 50);
-  trainer.set_transition_sink([&](const TransitionRows& rows) { dumper.Add(rows); });
-  trainer.Run(nullptr);
+  TransitionDumper dumper(path, r.loop.family, r.loop.params, r.loop.seed, pc.obs_dim, pc.act_dim,
+                          50);
+  trainer->set_transition_sink([&](const TransitionRows& rows) { dumper.Add(rows); });
+  trainer->Run(nullptr);
   dumper.Close();
   EXPECT_EQ(LearnerDatasetPath("runs/dump.h5", 1, 2), "runs/dump-learner1.h5");
   EXPECT_EQ(LearnerDatasetPath("runs/dump.h5", 0, 1), "runs/dump.h5");
   for (int k = 0; k < 2; ++k) {
     const storage::Dataset d = storage::ReadDataset(LearnerDatasetPath(path, k, 2));
     EXPECT_EQ(d.size(), 120);
-    EXPECT_EQ(d.info.task_param, r.params[k]);
+    EXPECT_EQ(d.info.task_param, r.loop.params[k]);
     EXPECT_EQ(d.episode_starts.front(), 0);
   }
 }

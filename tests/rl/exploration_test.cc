@@ -7,7 +7,8 @@
 #include "rl/adapter_reset.h"
 #include "rl/param_noise.h"
 #include "rl/task_slices.h"
-#include "rl/td3_trainer.h"
+#include "rl/algos/td3_learner.h"
+#include "td3_run.h"
 
 namespace apb::rl {
 namespace {
@@ -125,27 +126,27 @@ TEST(AdapterResetTest, ReinitialisesExactlyTheChosenTasksAdaptersAndMoments) {
 TEST(AdapterResetTest, TrainingWithParamNoiseAndResetsIsDeterministic) {
   auto run = [](int threads) {
     Td3RunConfig r;
-    r.family = "point-reach";
-    r.params = {0.5, 2.0};
-    r.steps = 700;
-    r.start_steps = 200;
-    r.eval_every = 350;
-    r.eval_episodes = 2;
-    r.buffer_size = 2000;
-    r.seed = 5;
-    r.num_threads = threads;
-    r.explore = "param";
-    r.param_noise.sigma = 0.05;
-    r.param_noise.adaptive = true;
-    r.param_noise.adapt_every = 20;
-    r.reset.every_episodes = 3;
-    r.td3.hidden = {32, 32};
-    r.td3.batch_size = 32;
-    Td3Trainer t(r);
-    t.Run(nullptr);
-    EXPECT_EQ(t.episodes(0), 14);  // 700 steps of 50-step episodes
-    EXPECT_NE(t.param_noise()->sigma(0), 0.05);  // the rule ran
-    return std::make_pair(t.curve().back().returns, Values(t.td3().actor()));
+    r.loop.family = "point-reach";
+    r.loop.params = {0.5, 2.0};
+    r.loop.steps = 700;
+    r.loop.start_steps = 200;
+    r.loop.eval_every = 350;
+    r.loop.eval_episodes = 2;
+    r.loop.buffer_size = 2000;
+    r.loop.seed = 5;
+    r.loop.num_threads = threads;
+    r.learner.explore = "param";
+    r.learner.param_noise.sigma = 0.05;
+    r.learner.param_noise.adaptive = true;
+    r.learner.param_noise.adapt_every = 20;
+    r.learner.reset.every_episodes = 3;
+    r.learner.td3.hidden = {32, 32};
+    r.learner.td3.batch_size = 32;
+    const Td3Run t(r);
+    t.loop->Run(nullptr);
+    EXPECT_EQ(t.loop->episodes(0), 14);  // 700 steps of 50-step episodes
+    EXPECT_NE(t.learner().param_noise()->sigma(0), 0.05);  // the rule ran
+    return std::make_pair(t.loop->curve().back().returns, Values(t.td3().actor()));
   };
   EXPECT_EQ(run(1), run(2));
 }

@@ -1,12 +1,12 @@
 // TD3: targets on a hand-made batch, learning on a tiny task, determinism.
-#include "rl/td3.h"
+#include "rl/algos/td3.h"
 
 #include <cmath>
 
 #include <gtest/gtest.h>
 #include <oneapi/tbb/global_control.h>
 
-#include "rl/td3_trainer.h"
+#include "rl/algos/td3_learner.h"
 
 namespace apb::rl {
 namespace {
@@ -63,26 +63,26 @@ TEST(Td3Test, TargetUsesTheSmallerTwin) {
 
 Td3RunConfig PointReachRun(uint64_t seed, int num_threads) {
   Td3RunConfig r;
-  r.family = "point-reach";
-  r.params = {0.0, 1.0};  // two independent learners, two goals
-  r.steps = 4000;
-  r.start_steps = 500;
-  r.eval_every = 1000;
-  r.eval_episodes = 3;
-  r.buffer_size = 10000;
-  r.seed = seed;
-  r.num_threads = num_threads;
-  r.td3.hidden = {64, 64};
-  r.td3.batch_size = 64;
-  r.td3.actor_lr = 1e-3f;
-  r.td3.critic_lr = 1e-3f;
+  r.loop.family = "point-reach";
+  r.loop.params = {0.0, 1.0};  // two independent learners, two goals
+  r.loop.steps = 4000;
+  r.loop.start_steps = 500;
+  r.loop.eval_every = 1000;
+  r.loop.eval_episodes = 3;
+  r.loop.buffer_size = 10000;
+  r.loop.seed = seed;
+  r.loop.num_threads = num_threads;
+  r.learner.td3.hidden = {64, 64};
+  r.learner.td3.batch_size = 64;
+  r.learner.td3.actor_lr = 1e-3f;
+  r.learner.td3.critic_lr = 1e-3f;
   return r;
 }
 
 TEST(Td3Test, LearnsToReachThePointTarget) {
-  Td3Trainer trainer(PointReachRun(1, 0));
-  trainer.Run(nullptr);
-  const auto& curve = trainer.curve();
+  const auto loop = MakeTd3Loop(PointReachRun(1, 0));
+  loop->Run(nullptr);
+  const auto& curve = loop->curve();
   ASSERT_EQ(curve.size(), 5u);  // steps 0, 1000, ..., 4000
   // Doing nothing costs about -0.5 per step over 50 steps (-25); the best PD controller we
   // found (kp 5, kd 2) scores -11.7, since the mass needs about a second to get there.
@@ -92,23 +92,24 @@ TEST(Td3Test, LearnsToReachThePointTarget) {
 
 TEST(Td3Test, SameSeedSameCurveOnAnyThreadCount) {
   Td3RunConfig a = PointReachRun(3, 1), b = PointReachRun(3, 2);
-  a.steps = b.steps = 1200;
-  Td3Trainer ta(a), tb(b);
-  ta.Run(nullptr);
-  tb.Run(nullptr);
-  ASSERT_EQ(ta.curve().size(), tb.curve().size());
-  for (size_t i = 0; i < ta.curve().size(); ++i)
-    EXPECT_EQ(ta.curve()[i].returns, tb.curve()[i].returns) << i;
-  const auto pa = ta.td3().actor().params().values(), pb = tb.td3().actor().params().values();
+  a.loop.steps = b.loop.steps = 1200;
+  const auto ta = MakeTd3Loop(a), tb = MakeTd3Loop(b);
+  ta->Run(nullptr);
+  tb->Run(nullptr);
+  ASSERT_EQ(ta->curve().size(), tb->curve().size());
+  for (size_t i = 0; i < ta->curve().size(); ++i)
+    EXPECT_EQ(ta->curve()[i].returns, tb->curve()[i].returns) << i;
+  const auto pa = ta->learner_as<Td3Learner>().td3().actor().params().values();
+  const auto pb = tb->learner_as<Td3Learner>().td3().actor().params().values();
   EXPECT_TRUE(std::equal(pa.begin(), pa.end(), pb.begin()));
 }
 
 TEST(Td3Test, ThreadCountBoundsTheLearningToo) {
   Td3RunConfig r = PointReachRun(3, 1);
-  r.steps = 600;  // past start_steps, so that updates run
-  Td3Trainer trainer(r);
+  r.loop.steps = 600;  // past start_steps, so that updates run
+  const auto loop = MakeTd3Loop(r);
   size_t seen = 0;
-  trainer.Run([&](const Td3Progress&) {
+  loop->Run([&](const RunProgress&) {
     seen = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
   });
   EXPECT_EQ(seen, 1u);

@@ -108,5 +108,76 @@ TEST(InstabilityTest, BlowUpIsCountedResetAndReported) {
   EXPECT_FALSE(sim.truncated()[1]);          // env 1 untouched
 }
 
+// Random actions from a fixed stream for `steps` steps of an existing batch.
+Trace Continue(BatchSim& sim, int steps) {
+  Rng act_rng(99);
+  std::vector<float> a(sim.num_envs() * sim.act_dim());
+  Trace t;
+  for (int s = 0; s < steps; ++s) {
+    for (float& x : a) x = static_cast<float>(act_rng.Uniform(-1, 1));
+    sim.Step(a, sim.num_envs(), sim.act_dim());
+    t.obs.insert(t.obs.end(), sim.obs().begin(), sim.obs().end());
+    t.rewards.insert(t.rewards.end(), sim.rewards().begin(), sim.rewards().end());
+    for (int i = 0; i < sim.num_envs(); ++i)
+      t.done.push_back(sim.terminated()[i] | (sim.truncated()[i] << 1));
+  }
+  return t;
+}
+
+// New tasks between meta-iterations: the same as a batch built for them (whose environments
+// have reset as often), on any thread count; models follow the parameters.
+TEST(SetParamsTest, NewTasksWithoutRebuildingTheBatch) {
+  const std::vector<double> first = {-1.0, 0.5, 0.5, 2.0}, second = {1.5, -1.0, 0.2, 1.5};
+  auto resampled = [&](int threads, int steps_before) {
+    BatchSim sim({.family = "hopper-rand-params", .params = first, .seed = 3,
+                  .num_threads = threads});
+    Continue(sim, steps_before);
+    sim.SetParams(second);
+    for (int i = 0; i < 4; ++i) EXPECT_EQ(sim.param(i), second[i]);
+    return Continue(sim, 80);
+  };
+  BatchSim fresh({.family = "hopper-rand-params", .params = second, .seed = 3});
+  fresh.Reset();  // the resampled batch has reset once more than a fresh one
+  const Trace want = Continue(fresh, 80);
+  EXPECT_EQ(resampled(1, 0), want);
+  EXPECT_EQ(resampled(2, 0), want);
+  EXPECT_EQ(resampled(1, 30), resampled(2, 30));
+
+  BatchSim sim({.family = "hopper-rand-params", .params = first, .seed = 3});
+  sim.SetParams(second);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(sim.model(i).body_mass[1], fresh.model(i).body_mass[1]) << i;
+    EXPECT_EQ(sim.model(i).dof_damping[3], fresh.model(i).dof_damping[3]) << i;
+  }
+  EXPECT_EQ(&sim.model(0), &sim.model(3));  // one model per distinct parameter
+}
+
+TEST(SetParamsTest, BadParametersChangeNothing) {
+  BatchSim sim({.family = "cheetah-vel", .params = {1.0, 2.0}, .seed = 1});
+  ExpectErrorMentions([&] { sim.SetParams(std::vector<double>{1.0}); },
+                      "1 parameters for 2 environments");
+  ExpectErrorMentions([&] { sim.SetParams(std::vector<double>{1.0, NAN}); }, "finite");
+  EXPECT_EQ(sim.param(1), 2.0);
+}
+
+TEST(NeverTerminateTest, EpisodesRunToTheHorizon) {
+  auto terminations = [](bool never) {
+    BatchSim sim({.family = "hopper-rand-params", .params = {0.0, 0.0, 0.0}, .seed = 2,
+                  .options = {.never_terminate = never}});
+    int term = 0, trunc = 0;
+    std::vector<float> a(3 * sim.act_dim(), 1.0f);
+    for (int s = 0; s < 2 * sim.horizon(); ++s) {
+      sim.Step(a, 3, sim.act_dim());
+      for (int i = 0; i < 3; ++i) {
+        term += sim.terminated()[i];
+        trunc += sim.truncated()[i] && sim.instability_resets()[i] == 0;
+      }
+    }
+    return std::make_pair(term, trunc);
+  };
+  EXPECT_GT(terminations(false).first, 0);  // full torque topples the hopper
+  EXPECT_EQ(terminations(true), std::make_pair(0, 6));
+}
+
 }  // namespace
 }  // namespace apb::sim

@@ -1,4 +1,4 @@
-#include "rl/td3.h"
+#include "rl/algos/td3.h"
 
 #include <algorithm>
 #include <chrono>
@@ -47,22 +47,9 @@ const Td3Config& Validated(const Td3Config& c) {
 }  // namespace
 
 void Td3Config::Validate() const {
-  auto require = [](bool ok, const char* what) {
-    if (!ok) throw Error(std::string("td3 config: ") + what);
-  };
-  require(num_tasks >= 1, "num_tasks must be >= 1");
-  require(obs_dim >= 1 && act_dim >= 1, "obs_dim and act_dim must be >= 1");
-  require(!hidden.empty(), "hidden must list at least one width");
-  for (int64_t h : hidden) require(h >= 1, "hidden widths must be >= 1");
-  require(batch_size >= 1, "batch_size must be >= 1");
-  require(discount >= 0.0 && discount <= 1.0, "discount must lie in [0, 1]");
-  require(tau > 0.0f && tau <= 1.0f, "tau must lie in (0, 1]");
-  require(policy_noise >= 0.0 && noise_clip >= 0.0, "policy_noise and noise_clip must be >= 0");
-  require(policy_delay >= 1, "policy_delay must be >= 1");
-  require(actor_lr > 0.0f && backbone_lr >= 0.0f && critic_lr > 0.0f,
-          "learning rates must be positive (backbone_lr may be 0)");
-  for (float lr : {actor_lr, backbone_lr, critic_lr})
-    require(std::isfinite(lr), "learning rates must be finite");
+  if (num_tasks < 1) throw Error("td3 config: num_tasks must be >= 1");
+  if (obs_dim < 1 || act_dim < 1) throw Error("td3 config: obs_dim and act_dim must be >= 1");
+  ValidateFields(*this, "td3 config");
 }
 
 Td3::Td3(const Td3Config& config)

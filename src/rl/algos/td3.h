@@ -10,6 +10,7 @@
 #include <memory>
 #include <vector>
 
+#include "common/config_fields.h"
 #include "common/rng.h"
 #include "nn/adam.h"
 #include "nn/apb_policy.h"
@@ -38,6 +39,21 @@ struct Td3Config {
   // Throws apb::Error naming the field.
   void Validate() const;
 };
+
+// The settable fields (num_tasks, obs_dim, act_dim, shared_backbone and seed come from the run).
+template <class V>
+void VisitFields(Td3Config& c, V& v) {
+  v.Field("hidden", c.hidden, {.lo = 1, .hi = 4096, .min_size = 1, .max_size = 16});
+  v.Field("batch_size", c.batch_size, {.lo = 1, .hi = 1 << 16});
+  v.Field("discount", c.discount, {.lo = 0, .hi = 1});
+  v.Field("tau", c.tau, {.lo = 0, .hi = 1, .lo_open = true});
+  v.Field("policy_noise", c.policy_noise, {.lo = 0, .hi = 100});
+  v.Field("noise_clip", c.noise_clip, {.lo = 0, .hi = 100});
+  v.Field("policy_delay", c.policy_delay, {.lo = 1, .hi = 1e6});
+  v.Field("actor_lr", c.actor_lr, {.lo = 0, .hi = 100, .lo_open = true});
+  v.Field("critic_lr", c.critic_lr, {.lo = 0, .hi = 100, .lo_open = true});
+  v.Field("backbone_lr", c.backbone_lr, {.lo = 0, .hi = 100});
+}
 
 // What one Update did (means over tasks).
 struct Td3UpdateStats {
@@ -72,6 +88,7 @@ class Td3 {
 
   const Td3Config& config() const { return config_; }
   nn::ApbPolicy& actor() { return *actor_; }
+  const nn::ApbPolicy& actor() const { return *actor_; }
   nn::ApbPolicy& actor_target() { return *actor_target_; }
   nn::TwinCritic& critic() { return *critic_; }
   nn::TwinCritic& critic_target() { return *critic_target_; }
@@ -82,6 +99,8 @@ class Td3 {
   void set_num_updates(int64_t n) { num_updates_ = n; }
   std::vector<Rng>& sample_rngs() { return sample_rng_; }
   std::vector<Rng>& noise_rngs() { return noise_rng_; }
+  const std::vector<Rng>& sample_rngs() const { return sample_rng_; }
+  const std::vector<Rng>& noise_rngs() const { return noise_rng_; }
 
  private:
   double CriticStep(const StackedBatch& batch, double* mean_q);

@@ -1,0 +1,210 @@
+#include "rl/off_policy_loop.h"
+
+#include <chrono>
+#include <cstdio>
+#include <optional>
+
+#include <oneapi/tbb/global_control.h>
+
+#include "common/error.h"
+#include "common/rate_window.h"
+#include "sim/model.h"
+#include "storage/state_sample.h"
+
+namespace apb::rl {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr uint64_t kExploreStream = 0xe791'0000;
+constexpr uint64_t kEvalSeedSalt = 0x5eed'e7a1'0000'0001ULL;
+
+std::span<float> Flat(nn::RowMatrix& m) { return {m.data(), static_cast<size_t>(m.size())}; }
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+}  // namespace
+
+void OffPolicyConfig::Validate() const {
+  ValidateFields(*this, "off-policy run");
+  if (block_episodes > 0 && block_updates == 0)
+    throw Error("off-policy run: block_updates must be >= 1 when block_episodes is set");
+}
+
+LearnerDims LearnerDimsFor(const OffPolicyConfig& config) {
+  config.Validate();
+  const sim::TaskFamily& family = sim::GetFamily(config.family);
+  const sim::ModelPtr model = sim::LoadBundledModel(family.ModelName());
+  return {static_cast<int>(config.params.size()), family.ObsDim(*model), model->nu, config.seed};
+}
+
+OffPolicyLoop::OffPolicyLoop(const OffPolicyConfig& config,
+                             std::unique_ptr<OffPolicyLearner> learner)
+    : config_(config), learner_(std::move(learner)) {
+  config_.Validate();
+  APB_CHECK(learner_ != nullptr);
+  const int n = static_cast<int>(config_.params.size());
+  const sim::SimOptions options{.never_terminate = config_.never_terminate};
+  sim_ = std::make_unique<sim::BatchSim>(sim::BatchSimConfig{.family = config_.family,
+                                                             .params = config_.params,
+                                                             .seed = config_.seed,
+                                                             .num_threads = config_.num_threads,
+                                                             .options = options});
+  evaluator_ = std::make_unique<Evaluator>(
+      config_.family, config_.params, EvalProtocol{.episodes = config_.eval_episodes},
+      config_.seed ^ kEvalSeedSalt, config_.num_threads, options);
+  replay_ = std::make_unique<MultiTaskReplay>(n, config_.buffer_size, sim_->obs_dim(),
+                                              sim_->act_dim());
+  for (int k = 0; k < n; ++k) explore_rng_.emplace_back(config_.seed, kExploreStream + k);
+  episodes_.assign(n, 0);
+  block_start_.assign(n, 0);
+  obs_.setZero(n, sim_->obs_dim());
+  next_obs_.setZero(n, sim_->obs_dim());
+  actions_.setZero(n, sim_->act_dim());
+  learner_->Start(explore_rng_);
+}
+
+OffPolicyLoop::~OffPolicyLoop() = default;
+
+void OffPolicyLoop::SelectActions() {
+  const int n = sim_->num_envs(), da = sim_->act_dim();
+  if (step_ < config_.start_steps) {
+    for (int k = 0; k < n; ++k)
+      for (int j = 0; j < da; ++j)
+        actions_(k, j) = static_cast<float>(explore_rng_[k].Uniform(-1.0, 1.0));
+  } else {
+    learner_->Explore(nn::View(obs_), explore_rng_, nn::View(actions_));
+  }
+}
+
+void OffPolicyLoop::StepOnce() {
+  const int n = sim_->num_envs(), ds = sim_->obs_dim(), da = sim_->act_dim();
+  std::copy(sim_->obs().begin(), sim_->obs().end(), obs_.data());
+  SelectActions();
+  const auto sim_start = Clock::now();
+  sim_->Step(Flat(actions_), n, da);
+  sim_seconds_ += Seconds(sim_start);
+  // the transition's next state is the final observation where an episode just ended
+  for (int k = 0; k < n; ++k) {
+    const bool ended = sim_->terminated()[k] || sim_->truncated()[k];
+    const float* src = (ended ? sim_->final_obs() : sim_->obs()).data() + static_cast<size_t>(k) * ds;
+    std::copy(src, src + ds, next_obs_.data() + static_cast<size_t>(k) * ds);
+  }
+  replay_->AddRows(Flat(obs_), Flat(actions_), sim_->rewards(), Flat(next_obs_),
+                   sim_->terminated(), sim_->truncated());
+  ++step_;
+  if (transition_sink_) {
+    TransitionRows rows;
+    static_cast<StepRows&>(rows) = {n,           ds, da, Flat(obs_), Flat(actions_),
+                                    sim_->rewards(), Flat(next_obs_), sim_->terminated(),
+                                    sim_->truncated()};
+    rows.step = step_;
+    transition_sink_(rows);
+  }
+  const bool learning = step_ > config_.start_steps;
+  if (learning && config_.block_episodes == 0) UpdateOnce();
+  for (int k = 0; k < n; ++k) {
+    if (!(sim_->terminated()[k] || sim_->truncated()[k])) continue;
+    ++episodes_[k];
+    learner_->OnEpisodeEnd(k, episodes_[k], explore_rng_[k]);
+  }
+  if (config_.block_episodes > 0) {
+    // a block ends once every learner has finished block_episodes more episodes
+    bool block_done = true;
+    for (int k = 0; k < n; ++k)
+      block_done &= episodes_[k] - block_start_[k] >= config_.block_episodes;
+    if (block_done) {
+      if (learning)
+        for (int u = 0; u < config_.block_updates; ++u) UpdateOnce();
+      block_start_ = episodes_;
+    }
+  }
+}
+
+void OffPolicyLoop::UpdateOnce() {
+  last_loss_ = learner_->Update(*replay_);
+  updates_ += sim_->num_envs();
+}
+
+EvalPoint OffPolicyLoop::Evaluate() { return evaluator_->Run(*learner_, step_); }
+
+void OffPolicyLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
+                        const std::function<void(const EvalPoint&)>& on_eval,
+                        double progress_seconds) {
+  // num_threads bounds the learning as well as the simulator's arena
+  std::optional<tbb::global_control> thread_limit;
+  if (config_.num_threads > 0)
+    thread_limit.emplace(tbb::global_control::max_allowed_parallelism, config_.num_threads);
+  const auto t0 = Clock::now();
+  auto last_report = t0;
+  const int64_t step0 = step_;
+  // a block schedule alternates bursts of steps with long update phases (a minute or more at
+  // the presets' sizes): over one minute the rates, and so the ETA, would swing between the two
+  RateWindow rates(config_.block_episodes > 0 ? 300.0 : 60.0);
+  rates.Add(0.0, {static_cast<double>(step_), static_cast<double>(updates_)});
+  auto report = [&] {
+    const double secs = Seconds(t0);
+    const std::vector<double> r =
+        rates.Add(secs, {static_cast<double>(step_), static_cast<double>(updates_)});
+    const RunProgress p{step_, config_.steps, secs, r[0], r[0] * sim_->num_envs(), r[1],
+                        last_loss_, curve_.empty() ? nullptr : &curve_.back()};
+    if (on_progress) on_progress(p);
+  };
+  auto evaluate = [&] {
+    const auto eval_start = Clock::now();
+    curve_.push_back(Evaluate());
+    eval_seconds_ += Seconds(eval_start);
+    if (on_eval) on_eval(curve_.back());
+  };
+  if (step_ == 0) evaluate();
+  while (step_ < config_.steps) {
+    StepOnce();
+    if (step_ % config_.eval_every == 0 || step_ == config_.steps) evaluate();
+    if (checkpoint_every_ > 0 && step_ % checkpoint_every_ == 0 && checkpoint_hook_)
+      checkpoint_hook_();
+    if (Seconds(last_report) >= progress_seconds) {
+      last_report = Clock::now();
+      report();
+    }
+  }
+  // the end state too, so that a finished run can be extended to a larger budget
+  if (checkpoint_every_ > 0 && step_ > step0 && step_ % checkpoint_every_ != 0 && checkpoint_hook_)
+    checkpoint_hook_();
+  report();
+}
+
+void OffPolicyLoop::SavePolicy(const std::string& path) const {
+  learner_->SavePolicy(path, config_.family, config_.params);
+}
+
+void OffPolicyLoop::WriteFinalFiles(const std::string& dir) const {
+  constexpr int64_t kStatesPerTask = 500;
+  storage::StateSample s;
+  s.num_tasks = replay_->num_tasks();
+  s.obs_dim = replay_->task(0).obs_dim();
+  s.per_task = kStatesPerTask;
+  for (int k = 0; k < replay_->num_tasks(); ++k)
+    s.per_task = std::min(s.per_task, replay_->task(k).size());
+  if (s.per_task == 0) return;
+  for (int k = 0; k < replay_->num_tasks(); ++k) {
+    const ReplayBuffer& b = replay_->task(k);
+    for (int64_t i = 0; i < s.per_task; ++i) {
+      const int64_t row = i * b.size() / s.per_task;  // evenly spaced over the stored states
+      const auto obs = b.obs().subspan(row * s.obs_dim, s.obs_dim);
+      s.states.insert(s.states.end(), obs.begin(), obs.end());
+    }
+  }
+  storage::WriteStateSample(dir + "/replay_states.h5", s);
+}
+
+std::string OffPolicyLoop::TimingSummary() const {
+  char line[512];
+  std::snprintf(line, sizeof line, "simulation %.2f s, learning %.2f s (%s), evaluation %.2f s",
+                sim_seconds_, learner_->LearningSeconds(), learner_->LearningStages().c_str(),
+                eval_seconds_);
+  return line;
+}
+
+}  // namespace apb::rl

@@ -1,0 +1,130 @@
+// OffPolicyLoop checkpoints. Layout (format "apb-run-checkpoint", attributes on "/": format,
+// format_version, run, identity, code_version); every component writes its own group:
+//   loop/{step,updates,last_loss}              scalars (1)
+//   loop/{episodes,block_start} int64 (n); loop/explore_rng uint64 (n x 4)
+//   loop/curve_steps int64 (m); loop/curve_returns double (m x n)
+//   sim/...      the training environments (rl/sim_state_file.h)
+//   eval/...     the evaluation environments and streams (Evaluator::Save)
+//   replay/<k>/  learner k's replay buffer (MultiTaskReplay::Save)
+//   learner/...  networks, optimisers, streams of the algorithm (OffPolicyLearner::Save)
+// The loop's own part is read and checked before anything changes; the components then load
+// in turn, and a failure among them leaves the loop unusable (the caller builds a new one).
+#include <filesystem>
+#include <sstream>
+
+#include "common/atomic_file.h"
+#include "common/error.h"
+#include "rl/checkpoint_io.h"
+#include "rl/off_policy_loop.h"
+#include "rl/sim_state_file.h"
+
+namespace apb::rl {
+namespace {
+
+constexpr const char* kFormat = "apb-run-checkpoint";
+constexpr int64_t kFormatVersion = 2;
+
+// The first line where two run identities differ, for the error message.
+std::string FirstDifference(const std::string& a, const std::string& b) {
+  std::istringstream sa(a), sb(b);
+  std::string la, lb;
+  while (true) {
+    const bool more_a = static_cast<bool>(std::getline(sa, la));
+    const bool more_b = static_cast<bool>(std::getline(sb, lb));
+    if (!more_a) la.clear();
+    if (!more_b) lb.clear();
+    if (la != lb || (!more_a && !more_b)) break;
+  }
+  std::ostringstream out;
+  out << "'" << la << "' in the checkpoint, '" << lb << "' now";
+  return out.str();
+}
+
+}  // namespace
+
+void OffPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
+  WriteAtomically(path, [&](const std::string& tmp) {
+    h5::File f = h5::File::Create(tmp);
+    f.WriteAttribute("/", "format", std::string(kFormat));
+    f.WriteAttribute("/", "format_version", kFormatVersion);
+    f.WriteAttribute("/", "run", run.description);
+    f.WriteAttribute("/", "identity", run.identity);
+    f.WriteAttribute("/", "code_version", std::string(APB_VERSION));
+    WriteVector(f, "loop/step", std::vector<int64_t>{step_});
+    WriteVector(f, "loop/updates", std::vector<int64_t>{updates_});
+    WriteVector(f, "loop/last_loss", std::vector<double>{last_loss_});
+    WriteVector(f, "loop/episodes", episodes_);
+    WriteVector(f, "loop/block_start", block_start_);
+    const hsize_t n = episodes_.size();
+    WriteVector(f, "loop/explore_rng", PackStates(explore_rng_), {n, 4});
+    std::vector<int64_t> curve_steps;
+    std::vector<double> curve_returns;
+    for (const EvalPoint& p : curve_) {
+      curve_steps.push_back(p.step);
+      curve_returns.insert(curve_returns.end(), p.returns.begin(), p.returns.end());
+    }
+    WriteVector(f, "loop/curve_steps", curve_steps);
+    WriteVector(f, "loop/curve_returns", curve_returns, {curve_.size(), n});
+    WriteSimState(f, "sim", sim_->SaveState());
+    evaluator_->Save(f, "eval");
+    replay_->Save(f, "replay");
+    learner_->Save(f, "learner");
+  });
+}
+
+void OffPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription& run) {
+  if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
+  const h5::File f = h5::File::OpenReadOnly(path);
+  const std::string format = f.ReadStringAttribute("/", "format");
+  if (format != kFormat) f.Fail("/", "format '" + format + "' is not a run checkpoint");
+  const int64_t version = f.ReadIntAttribute("/", "format_version");
+  if (version != kFormatVersion) {
+    f.Fail("/", "format_version " + std::to_string(version) + ", this build reads " +
+                    std::to_string(kFormatVersion) + " (written by another version of apb)");
+  }
+  const std::string saved = f.ReadStringAttribute("/", "identity");
+  if (saved != run.identity) {
+    f.Fail("/", "written by a different run configuration: " +
+                    FirstDifference(saved, run.identity));
+  }
+  // the loop's own state, read and checked first
+  const hsize_t n = episodes_.size();
+  const int64_t step = ReadVector<int64_t>(f, "loop/step", {1})[0];
+  const int64_t updates = ReadVector<int64_t>(f, "loop/updates", {1})[0];
+  if (step < 0 || updates < 0) f.Fail("loop/step", "negative counters (corrupt data)");
+  if (step > config_.steps) {
+    f.Fail("loop/step", "the checkpoint is at step " + std::to_string(step) +
+                            ", past this run's budget of " + std::to_string(config_.steps) +
+                            " steps");
+  }
+  const double last_loss = ReadVector<double>(f, "loop/last_loss", {1})[0];
+  auto episodes = ReadVector<int64_t>(f, "loop/episodes", {n});
+  auto block_start = ReadVector<int64_t>(f, "loop/block_start", {n});
+  const auto explore = ReadVector<uint64_t>(f, "loop/explore_rng", {n, 4});
+  const h5::Shape curve_shape = f.DatasetShape("loop/curve_steps");
+  if (curve_shape.size() != 1) f.Fail("loop/curve_steps", "not a vector");
+  const hsize_t m = curve_shape[0];
+  const auto curve_steps = ReadVector<int64_t>(f, "loop/curve_steps", {m});
+  const auto curve_returns = ReadVector<double>(f, "loop/curve_returns", {m, n});
+  std::vector<EvalPoint> curve(m);
+  for (hsize_t i = 0; i < m; ++i) {
+    curve[i].step = curve_steps[i];
+    curve[i].returns.assign(curve_returns.begin() + i * n, curve_returns.begin() + (i + 1) * n);
+  }
+  const sim::BatchSimState train_sim = ReadSimState(f, "sim", *sim_);
+
+  // then the components, each all-or-nothing for itself
+  learner_->Load(f, "learner");
+  replay_->Load(f, "replay");
+  evaluator_->Load(f, "eval");
+  sim_->RestoreState(train_sim);
+  UnpackStates(explore, explore_rng_);
+  step_ = step;
+  updates_ = updates;
+  last_loss_ = last_loss;
+  episodes_ = std::move(episodes);
+  block_start_ = std::move(block_start);
+  curve_ = std::move(curve);
+}
+
+}  // namespace apb::rl
