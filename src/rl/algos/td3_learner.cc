@@ -3,11 +3,11 @@
 #include <cstdio>
 
 #include "common/error.h"
-#include "nn/checkpoint.h"
 #include "rl/action_noise.h"
 #include "rl/checkpoint_io.h"
 #include "rl/policy_file.h"
 #include "rl/task_slices.h"
+#include "storage/param_checkpoint.h"
 
 namespace apb::rl {
 namespace {
@@ -144,9 +144,9 @@ std::string Td3Learner::LearningStages() const {
 
 namespace {
 
-std::vector<nn::CheckpointEntry> NetworkEntries(Td3& td3, nn::ApbPolicy* acting,
+std::vector<storage::CheckpointEntry> NetworkEntries(Td3& td3, nn::ApbPolicy* acting,
                                                 const std::string& g) {
-  std::vector<nn::CheckpointEntry> entries = {
+  std::vector<storage::CheckpointEntry> entries = {
       {g + "/nn/actor", &td3.actor().params(), &td3.actor_adam()},
       {g + "/nn/actor_target", &td3.actor_target().params(), nullptr},
       {g + "/nn/critic", &td3.critic().params(), &td3.critic_adam()},
@@ -159,7 +159,7 @@ std::vector<nn::CheckpointEntry> NetworkEntries(Td3& td3, nn::ApbPolicy* acting,
 
 void Td3Learner::Save(h5::File& f, const std::string& g) const {
   Td3& td3 = const_cast<Td3&>(*td3_);  // the entries only read the networks
-  nn::WriteCheckpointEntries(f, NetworkEntries(td3, acting_.get(), g));
+  storage::WriteCheckpointEntries(f, NetworkEntries(td3, acting_.get(), g));
   WriteVector(f, g + "/num_updates", std::vector<int64_t>{td3_->num_updates()});
   WriteVector(f, g + "/frozen", FrozenFlags(td3.actor().params()));
   const hsize_t n = config_.td3.num_tasks;
@@ -189,7 +189,7 @@ void Td3Learner::Load(const h5::File& f, const std::string& g) {
     adapt = ReadVector<uint64_t>(f, g + "/rng/adapt", {n, 4});
     sigma = ReadVector<double>(f, g + "/param_noise_sigma", {n});
   }
-  nn::ReadCheckpointEntries(f, NetworkEntries(*td3_, acting_.get(), g));
+  storage::ReadCheckpointEntries(f, NetworkEntries(*td3_, acting_.get(), g));
   UnpackStates(sample, td3_->sample_rngs());
   UnpackStates(noise, td3_->noise_rngs());
   td3_->set_num_updates(num_updates);
