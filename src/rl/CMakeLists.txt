@@ -6,6 +6,8 @@ add_library(apb_rl STATIC
   adapter_reset.cc
   task_slices.cc
   evaluation.cc
+  returns.cc
+  rollout_store.cc
   sim_state_file.cc
   off_policy_loop.cc
   off_policy_loop_checkpoint.cc
