@@ -1,5 +1,7 @@
 // Elementwise activations. Forward works in place on a layer's output; backward needs only that
-// output (ReLU: y > 0; tanh: 1 - y^2), so caches keep one buffer per layer.
+// output (ReLU: y > 0; tanh: 1 - y^2; sigmoid: y (1 - y); softplus: 1 - exp(-y); exp: y), so
+// caches keep one buffer per layer. Sigmoid gates GRUs (VariBAD, Meta-DT), softplus makes
+// PEARL's encoder variances positive, exp turns log-stds into stds.
 #pragma once
 
 #include <cstdint>
@@ -8,7 +10,7 @@
 
 namespace apb::nn {
 
-enum class Activation { kNone, kRelu, kTanh };
+enum class Activation { kNone, kRelu, kTanh, kSigmoid, kSoftplus, kExp };
 
 // y (count) = act(y), in place.
 void ActivationForward(Activation act, int64_t count, float* y, Exec exec = Exec::kSerial);
