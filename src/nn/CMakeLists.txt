@@ -4,11 +4,15 @@ add_library(apb_nn STATIC
   affine.cc
   apb_policy.cc
   checkpoint.cc
+  flat_ops.cc
   gemm.cc
   gemm_avx512.cc
+  grad_clip.cc
   init.cc
+  lr_schedule.cc
   mlp.cc
   params.cc
+  sgd.cc
   stacked_affine.cc
   twin_critic.cc
 )

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "common/error.h"
 
@@ -23,6 +24,19 @@ void AdamRange(int64_t n, float b1, float b2, float eps, float step_size, float 
   }
 }
 
+// AdamRange with torch.optim.AdamW's decoupled decay p *= decay_factor first; a loop of its own
+// so that decay 0 keeps the Adam loop above untouched.
+void AdamWRange(int64_t n, float b1, float b2, float eps, float step_size, float sqrt_bias2,
+                float decay_factor, const float* __restrict g, float* __restrict m,
+                float* __restrict v, float* __restrict p) {
+  for (int64_t i = 0; i < n; ++i) {
+    p[i] *= decay_factor;
+    m[i] = b1 * m[i] + (1.0f - b1) * g[i];
+    v[i] = b2 * v[i] + (1.0f - b2) * g[i] * g[i];
+    p[i] -= step_size * m[i] / (std::sqrt(v[i]) / sqrt_bias2 + eps);
+  }
+}
+
 }  // namespace
 
 void AdamConfig::Validate() const {
@@ -30,6 +44,7 @@ void AdamConfig::Validate() const {
   if (!(beta1 >= 0.0f && beta1 < 1.0f)) throw Error("nn: AdamConfig.beta1 must be in [0, 1)");
   if (!(beta2 >= 0.0f && beta2 < 1.0f)) throw Error("nn: AdamConfig.beta2 must be in [0, 1)");
   if (!(eps > 0.0f)) throw Error("nn: AdamConfig.eps must be positive");
+  if (!(weight_decay >= 0.0f)) throw Error("nn: AdamConfig.weight_decay must be >= 0");
 }
 
 Adam::Adam(const ParamSet& params, const AdamConfig& config)
@@ -37,6 +52,7 @@ Adam::Adam(const ParamSet& params, const AdamConfig& config)
       m_(params.size(), 0.0f),
       v_(params.size(), 0.0f),
       lr_(params.groups().size(), config.learning_rate),
+      decay_(params.groups().size(), config.weight_decay),
       steps_(params.groups().size(), 0) {
   config.Validate();
   APB_CHECK(params.allocated());
@@ -59,13 +75,28 @@ void Adam::Step(ParamSet& params) {
     const float sqrt_bias2 = static_cast<float>(std::sqrt(bias2));
     float* m = m_.data();
     float* v = v_.data();
+    const float decay = decay_[gi];
+    // torch computes 1 - lr * decay in double and multiplies by it in float
+    const float decay_factor = static_cast<float>(1.0 - double(lr_[gi]) * double(decay));
     // elementwise: any split gives the same bits
     tbb::parallel_for(tbb::blocked_range<int64_t>(group.begin, group.end, 1 << 14),
                       [&](const tbb::blocked_range<int64_t>& r) {
-                        AdamRange(r.size(), b1, b2, eps, step_size, sqrt_bias2, g + r.begin(),
-                                  m + r.begin(), v + r.begin(), p + r.begin());
+                        if (decay == 0.0f) {
+                          AdamRange(r.size(), b1, b2, eps, step_size, sqrt_bias2, g + r.begin(),
+                                    m + r.begin(), v + r.begin(), p + r.begin());
+                        } else {
+                          AdamWRange(r.size(), b1, b2, eps, step_size, sqrt_bias2, decay_factor,
+                                     g + r.begin(), m + r.begin(), v + r.begin(), p + r.begin());
+                        }
                       });
   }
+}
+
+void Adam::SetWeightDecay(int group, float decay) {
+  if (!(decay >= 0.0f)) {
+    throw Error("nn: Adam weight decay of group " + std::to_string(group) + " must be >= 0");
+  }
+  decay_.at(group) = decay;
 }
 
 void Adam::ResetGroup(int group) {

@@ -1,5 +1,7 @@
 // Adam (Kingma & Ba; PyTorch's update form) over one ParamSet, one flat loop per group, with a
-// learning rate and a step count per group. Frozen groups are skipped entirely: their values
+// learning rate, a step count and a decoupled weight decay per group. A non-zero decay makes it
+// AdamW (Loshchilov & Hutter; torch.optim.AdamW: p *= 1 - lr * decay before the Adam update), as
+// Meta-DT trains its transformer; decay 0 runs the plain Adam loop, bit for bit. Frozen groups are skipped entirely: their values
 // and moments stay bit-identical. Per-task Adam of stacked per-task weights is this same
 // update: it is elementwise and all tasks step together.
 #pragma once
@@ -19,6 +21,7 @@ struct AdamConfig {
   float beta1 = 0.9f;
   float beta2 = 0.999f;
   float eps = 1e-8f;
+  float weight_decay = 0.0f;    // decoupled (AdamW), default for every group; 0 is plain Adam
   void Validate() const;
 };
 
@@ -29,6 +32,9 @@ class Adam {
 
   void SetLearningRate(int group, float lr) { lr_.at(group) = lr; }
   float learning_rate(int group) const { return lr_.at(group); }
+  // Throws apb::Error for a negative decay.
+  void SetWeightDecay(int group, float decay);
+  float weight_decay(int group) const { return decay_.at(group); }
 
   // One step on every unfrozen group from params.grads(); gradients are left as they are.
   void Step(ParamSet& params);
@@ -48,6 +54,7 @@ class Adam {
   AdamConfig config_;
   std::vector<float> m_, v_;     // (slab size)
   std::vector<float> lr_;        // (num_groups)
+  std::vector<float> decay_;     // (num_groups)
   std::vector<int64_t> steps_;   // (num_groups)
   std::vector<std::pair<int64_t, int64_t>> ranges_;  // (num_groups) slab range of each group
 };

@@ -50,6 +50,15 @@ class ParamSet {
   std::span<const float> values() const { return {values_.get(), static_cast<size_t>(size_)}; }
   std::span<float> grads() { return {grads_.get(), static_cast<size_t>(size_)}; }
   std::span<const float> grads() const { return {grads_.get(), static_cast<size_t>(size_)}; }
+  // The slab range of one group, padding included (the span an optimiser of that group sees).
+  std::span<float> values(int group) { return values().subspan(Begin(group), Length(group)); }
+  std::span<const float> values(int group) const {
+    return values().subspan(Begin(group), Length(group));
+  }
+  std::span<float> grads(int group) { return grads().subspan(Begin(group), Length(group)); }
+  std::span<const float> grads(int group) const {
+    return grads().subspan(Begin(group), Length(group));
+  }
 
   // Gradients accumulate in every Backward; zero them explicitly before each step.
   void ZeroGrad();
@@ -66,6 +75,10 @@ class ParamSet {
   int FindGroup(const std::string& name) const;
 
  private:
+  size_t Begin(int group) const { return static_cast<size_t>(groups_.at(group).begin); }
+  size_t Length(int group) const {
+    return static_cast<size_t>(groups_.at(group).end - groups_.at(group).begin);
+  }
   struct FreeDeleter {
     void operator()(float* p) const;
   };

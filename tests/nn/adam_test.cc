@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 
 #include "common/error.h"
 
@@ -72,6 +73,88 @@ TEST(Adam, RejectsBadConfig) {
   AdamConfig cfg;
   cfg.beta1 = 1.0f;
   EXPECT_THROW({ Adam adam(f.p, cfg); }, Error);
+  AdamConfig decay;
+  decay.weight_decay = -1e-4f;
+  EXPECT_THROW({ Adam adam(f.p, decay); }, Error);
+  Adam adam(f.p);
+  EXPECT_THROW(adam.SetWeightDecay(f.a, -1.0f), Error);
+}
+
+// AdamW (torch.optim.AdamW): p *= 1 - lr * decay, then the Adam step; group b keeps decay 0.
+TEST(AdamW, TwoStepsMatchHandComputation) {
+  Fixture f;
+  AdamConfig cfg;
+  cfg.learning_rate = 0.1f;
+  cfg.weight_decay = 0.5f;
+  Adam adam(f.p, cfg);
+  adam.SetWeightDecay(f.b, 0.0f);
+  const float p0[3] = {1.0f, -2.0f, 0.5f}, g1[3] = {0.3f, -0.1f, 2.0f}, g2[3] = {-0.2f, 0.4f, 1.0f};
+  for (int i = 0; i < 3; ++i) f.p.Value(f.wa)[i] = p0[i];
+  f.p.Value(f.wb)[0] = 1.0f;
+  for (int i = 0; i < 3; ++i) f.p.Grad(f.wa)[i] = g1[i];
+  f.p.Grad(f.wb)[0] = 0.5f;
+  adam.Step(f.p);
+  for (int i = 0; i < 3; ++i) f.p.Grad(f.wa)[i] = g2[i];
+  f.p.Grad(f.wb)[0] = 0.0f;
+  adam.Step(f.p);
+  for (int i = 0; i < 3; ++i) {
+    double m = 0.1 * g1[i], v = 0.001 * g1[i] * g1[i], p = p0[i];
+    p *= 1 - 0.1 * 0.5;
+    p -= 0.1 * (m / 0.1) / (std::sqrt(v / 0.001) + 1e-8);
+    m = 0.9 * m + 0.1 * g2[i];
+    v = 0.999 * v + 0.001 * g2[i] * g2[i];
+    p *= 1 - 0.1 * 0.5;
+    p -= 0.1 * (m / (1 - 0.81)) / (std::sqrt(v / (1 - 0.999 * 0.999)) + 1e-8);
+    EXPECT_NEAR(f.p.Value(f.wa)[i], p, 1e-6) << i;
+  }
+  // decay 0: the plain Adam update of group b, as in TwoStepsMatchHandComputation
+  const double m1 = 0.05, v1 = 0.00025, m2 = 0.9 * m1, v2 = 0.999 * v1;
+  const double expect = 1.0 - 0.1 - 0.1 * (m2 / 0.19) / (std::sqrt(v2 / (1 - 0.998001)) + 1e-8);
+  EXPECT_NEAR(f.p.Value(f.wb)[0], expect, 1e-6);
+  EXPECT_FLOAT_EQ(adam.weight_decay(f.a), 0.5f);
+  EXPECT_EQ(adam.weight_decay(f.b), 0.0f);
+}
+
+// With a zero gradient and zero moments, only the decay acts: p *= (1 - lr * decay) each step.
+TEST(AdamW, ZeroGradientDecaysGeometrically) {
+  Fixture f;
+  AdamConfig cfg;
+  cfg.learning_rate = 0.01f;
+  cfg.weight_decay = 0.1f;
+  Adam adam(f.p, cfg);
+  f.p.Value(f.wa)[0] = 2.0f;
+  float want = 2.0f;
+  const float factor = static_cast<float>(1.0 - 0.01 * double(0.1f));
+  for (int s = 0; s < 5; ++s) {
+    adam.Step(f.p);
+    want *= factor;
+  }
+  EXPECT_EQ(f.p.Value(f.wa)[0], want);
+}
+
+// Decay 0 is plain Adam bit for bit, and a frozen group is untouched by the decay too.
+TEST(AdamW, ZeroDecayIsAdamBitForBitAndFrozenGroupsDoNotDecay) {
+  Fixture x, y;
+  AdamConfig cfg;
+  cfg.learning_rate = 0.05f;
+  Adam plain(x.p, cfg);
+  cfg.weight_decay = 0.0f;
+  Adam zero(y.p, cfg);
+  for (int s = 0; s < 4; ++s) {
+    for (size_t i = 0; i < x.p.grads().size(); ++i) {
+      x.p.grads()[i] = y.p.grads()[i] = 0.1f * float(i + 1) * (s % 2 ? -1.0f : 1.0f);
+    }
+    plain.Step(x.p);
+    zero.Step(y.p);
+  }
+  EXPECT_EQ(0, std::memcmp(x.p.values().data(), y.p.values().data(), x.p.values().size_bytes()));
+  Fixture f;
+  cfg.weight_decay = 0.5f;
+  Adam adamw(f.p, cfg);
+  f.p.SetFrozen(f.b, true);
+  f.p.Value(f.wb)[0] = 3.0f;
+  adamw.Step(f.p);
+  EXPECT_EQ(f.p.Value(f.wb)[0], 3.0f);
 }
 
 }  // namespace
