@@ -43,29 +43,70 @@ MatrixView Mlp::MutableOutput(MlpCache& cache, int64_t rows) const {
   return TopRows(cache.out.back(), rows);
 }
 
-void Mlp::ForwardRows(int task, ConstMatrixView x, int64_t r0, int64_t n, MlpCache& cache,
-                      Exec exec) const {
-  const int64_t rows = r0 + n;  // the views below reach row r0 + n - 1
-  for (int l = 0; l < num_layers(); ++l) {
-    ConstMatrixView in = l == 0 ? x : TopRows(cache.out[l - 1], rows);
-    MatrixView out = TopRows(cache.out[l], rows);
-    layers_[l].ForwardRows(task, in, r0, n, out, exec);
-    ActivationForward(l + 1 == num_layers() ? output_ : hidden_, n * out.cols, out.Row(r0), exec);
+void Mlp::CheckSlabs(std::span<const float> values, std::span<float> grads,
+                     bool param_grads) const {
+  const int64_t size = params().size();
+  if (static_cast<int64_t>(values.size()) != size ||
+      (layers_.front().WritesWeightGrads(param_grads) &&
+       static_cast<int64_t>(grads.size()) != size)) {
+    throw Error("nn: Mlp values/grads of " + std::to_string(values.size()) + "/" +
+                std::to_string(grads.size()) + " floats for a ParamSet slab of " +
+                std::to_string(size));
   }
 }
 
+// ---- at the ParamSet's own slab ----
+
+void Mlp::ForwardRows(int task, ConstMatrixView x, int64_t r0, int64_t n, MlpCache& cache,
+                      Exec exec) const {
+  ForwardRows(params().values(), task, x, r0, n, cache, exec);
+}
+
 void Mlp::Forward(ConstMatrixView x, int64_t rows_per_task, MlpCache& cache) const {
-  CheckRows(rows_per_task, cache);
-  CheckShape("Mlp x", x, num_tasks_ * rows_per_task, in_dim());
-  if (num_tasks_ == 1) return ForwardRows(0, x, 0, rows_per_task, cache, Exec::kParallel);
-  tbb::parallel_for(0, num_tasks_, [&](int k) {
-    ForwardRows(k, x, k * rows_per_task, rows_per_task, cache, Exec::kSerial);
-  });
+  Forward(params().values(), x, rows_per_task, cache);
 }
 
 void Mlp::BackwardRows(int task, ConstMatrixView x, ConstMatrixView d_y, int64_t r0, int64_t n,
                        MlpCache& cache, float scale, bool param_grads, MatrixView* d_x,
                        Exec exec) {
+  BackwardRows(params().values(), params().grads(), task, x, d_y, r0, n, cache, scale,
+               param_grads, d_x, exec);
+}
+
+void Mlp::Backward(ConstMatrixView x, ConstMatrixView d_y, int64_t rows_per_task,
+                   MlpCache& cache, float scale, bool param_grads, MatrixView* d_x) {
+  Backward(params().values(), params().grads(), x, d_y, rows_per_task, cache, scale,
+           param_grads, d_x);
+}
+
+// ---- at caller-owned slab-shaped vectors ----
+
+void Mlp::ForwardRows(std::span<const float> values, int task, ConstMatrixView x, int64_t r0,
+                      int64_t n, MlpCache& cache, Exec exec) const {
+  const int64_t rows = r0 + n;  // the views below reach row r0 + n - 1
+  for (int l = 0; l < num_layers(); ++l) {
+    ConstMatrixView in = l == 0 ? x : TopRows(cache.out[l - 1], rows);
+    MatrixView out = TopRows(cache.out[l], rows);
+    layers_[l].ForwardRows(values, task, in, r0, n, out, exec);
+    ActivationForward(l + 1 == num_layers() ? output_ : hidden_, n * out.cols, out.Row(r0), exec);
+  }
+}
+
+void Mlp::Forward(std::span<const float> values, ConstMatrixView x, int64_t rows_per_task,
+                  MlpCache& cache) const {
+  CheckRows(rows_per_task, cache);
+  CheckShape("Mlp x", x, num_tasks_ * rows_per_task, in_dim());
+  CheckSlabs(values, {}, false);
+  if (num_tasks_ == 1) return ForwardRows(values, 0, x, 0, rows_per_task, cache, Exec::kParallel);
+  tbb::parallel_for(0, num_tasks_, [&](int k) {
+    ForwardRows(values, k, x, k * rows_per_task, rows_per_task, cache, Exec::kSerial);
+  });
+}
+
+void Mlp::BackwardRows(std::span<const float> values, std::span<float> grads, int task,
+                       ConstMatrixView x, ConstMatrixView d_y, int64_t r0, int64_t n,
+                       MlpCache& cache, float scale, bool param_grads, MatrixView* d_x,
+                       Exec exec) const {
   const int64_t rows = r0 + n;  // the views below reach row r0 + n - 1
   const int num = num_layers();
   // Rows [r0, r0 + n) keep their gradients in their own slice [r0 * widest, (r0 + n) * widest)
@@ -85,7 +126,7 @@ void Mlp::BackwardRows(int task, ConstMatrixView x, ConstMatrixView d_y, int64_t
     ConstMatrixView in = l == 0 ? x : TopRows(cache.out[l - 1], rows);
     MatrixView next = slice_view(other_base, dims_[l]);
     MatrixView* d_in = l == 0 ? d_x : &next;
-    layers_[l].BackwardRows(task, in, cur, r0, n, scale, param_grads, d_in, exec);
+    layers_[l].BackwardRows(values, grads, task, in, cur, r0, n, scale, param_grads, d_in, exec);
     if (l == 0) break;
     ActivationBackward(hidden_, n * dims_[l], in.Row(r0), next.Row(r0), next.Row(r0), exec);
     std::swap(cur_base, other_base);
@@ -93,20 +134,22 @@ void Mlp::BackwardRows(int task, ConstMatrixView x, ConstMatrixView d_y, int64_t
   }
 }
 
-void Mlp::Backward(ConstMatrixView x, ConstMatrixView d_y, int64_t rows_per_task,
-                   MlpCache& cache, float scale, bool param_grads, MatrixView* d_x) {
+void Mlp::Backward(std::span<const float> values, std::span<float> grads, ConstMatrixView x,
+                   ConstMatrixView d_y, int64_t rows_per_task, MlpCache& cache, float scale,
+                   bool param_grads, MatrixView* d_x) const {
   CheckRows(rows_per_task, cache);
   const int64_t rows = num_tasks_ * rows_per_task;
   CheckShape("Mlp x", x, rows, in_dim());
   CheckShape("Mlp d_y", d_y, rows, out_dim());
   if (d_x != nullptr) CheckShape("Mlp d_x", *d_x, rows, in_dim());
+  CheckSlabs(values, grads, param_grads);
   if (num_tasks_ == 1) {
-    return BackwardRows(0, x, d_y, 0, rows_per_task, cache, scale, param_grads, d_x,
-                        Exec::kParallel);
+    return BackwardRows(values, grads, 0, x, d_y, 0, rows_per_task, cache, scale, param_grads,
+                        d_x, Exec::kParallel);
   }
   tbb::parallel_for(0, num_tasks_, [&](int k) {
-    BackwardRows(k, x, d_y, k * rows_per_task, rows_per_task, cache, scale, param_grads, d_x,
-                 Exec::kSerial);
+    BackwardRows(values, grads, k, x, d_y, k * rows_per_task, rows_per_task, cache, scale,
+                 param_grads, d_x, Exec::kSerial);
   });
 }
 

@@ -3,9 +3,13 @@
 // num_tasks == 1 is the shared backbone: every layer is one GEMM over all rows, split over
 // threads. num_tasks > 1 (per-task critics) runs each task's whole chain on one thread, in
 // parallel over tasks.
+// Functional forms take the weights from a flat vector laid out like the ParamSet slab and write
+// gradients to another (nn/stacked_affine.h): MAML/ANIL/CAVIA evaluate the policy at
+// θ' = θ - α∇L, and a trust-region line search at θ + step, without writing the stored weights.
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -56,6 +60,24 @@ class Mlp {
                     MlpCache& cache, float scale, bool param_grads, MatrixView* d_x,
                     Exec exec);
 
+  // Functional forms: the same maths at the weights in `values` (params.size() floats, laid
+  // out like the slab), weight gradients accumulating into `grads` (the same size; may be
+  // empty when param_grads is false or the group is frozen). The stored weights and gradients
+  // are not touched; apb::Error for wrong sizes. Bit-identical to the forms above at
+  // values == params.values(). Concurrent *Rows calls on disjoint rows are safe when they write
+  // different grads vectors, whatever their tasks.
+  void Forward(std::span<const float> values, ConstMatrixView x, int64_t rows_per_task,
+               MlpCache& cache) const;
+  void ForwardRows(std::span<const float> values, int task, ConstMatrixView x, int64_t r0,
+                   int64_t n, MlpCache& cache, Exec exec) const;
+  void Backward(std::span<const float> values, std::span<float> grads, ConstMatrixView x,
+                ConstMatrixView d_y, int64_t rows_per_task, MlpCache& cache, float scale,
+                bool param_grads, MatrixView* d_x) const;
+  void BackwardRows(std::span<const float> values, std::span<float> grads, int task,
+                    ConstMatrixView x, ConstMatrixView d_y, int64_t r0, int64_t n,
+                    MlpCache& cache, float scale, bool param_grads, MatrixView* d_x,
+                    Exec exec) const;
+
   void InitFanInUniform(int task, Rng& rng);
 
   int num_tasks() const { return num_tasks_; }
@@ -64,12 +86,16 @@ class Mlp {
   const std::vector<int64_t>& dims() const { return dims_; }
   int group() const { return group_; }
   StackedAffine& layer(int l) { return layers_[l]; }
+  const StackedAffine& layer(int l) const { return layers_[l]; }
+  ParamSet& params() { return layers_.front().params(); }
+  const ParamSet& params() const { return layers_.front().params(); }
   int num_layers() const { return static_cast<int>(layers_.size()); }
   // GEMM flops of one forward (backward with weight gradients: twice this) over `rows` rows.
   double ForwardFlops(int64_t rows) const;
 
  private:
   void CheckRows(int64_t rows_per_task, const MlpCache& cache) const;
+  void CheckSlabs(std::span<const float> values, std::span<float> grads, bool param_grads) const;
 
   int num_tasks_;
   std::vector<int64_t> dims_;

@@ -3,9 +3,13 @@
 // [k * rows_per_task, (k + 1) * rows_per_task)). Forward and backward are grouped GEMMs, one
 // per task, run in parallel over tasks. num_tasks == 1 is the ordinary affine layer (its GEMM
 // is then split over threads instead).
+// Every Forward/Backward also has a functional form that reads the weights from `values` and
+// writes their gradients to `grads`: flat vectors of params.size() floats laid out like the
+// ParamSet's slab, which stays untouched (MAML evaluates θ' = θ - α∇L held in its own buffer).
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <string>
 
 #include "common/rng.h"
@@ -39,6 +43,21 @@ class StackedAffine {
   void BackwardRows(int task, ConstMatrixView x, ConstMatrixView d_y, int64_t r0, int64_t n,
                     float scale, bool param_grads, MatrixView* d_x, Exec exec);
 
+  // Functional forms (see the file comment). values and, when weight gradients are written,
+  // grads must hold params.size() floats (apb::Error otherwise); grads may be empty when
+  // param_grads is false or the group is frozen. Concurrent BackwardRows calls into different
+  // grads vectors are safe whatever their tasks.
+  void Forward(std::span<const float> values, ConstMatrixView x, int64_t rows_per_task,
+               MatrixView y) const;
+  void ForwardRows(std::span<const float> values, int task, ConstMatrixView x, int64_t r0,
+                   int64_t n, MatrixView y, Exec exec) const;
+  void Backward(std::span<const float> values, std::span<float> grads, ConstMatrixView x,
+                ConstMatrixView d_y, int64_t rows_per_task, float scale, bool param_grads,
+                MatrixView* d_x) const;
+  void BackwardRows(std::span<const float> values, std::span<float> grads, int task,
+                    ConstMatrixView x, ConstMatrixView d_y, int64_t r0, int64_t n, float scale,
+                    bool param_grads, MatrixView* d_x, Exec exec) const;
+
   void InitFanInUniform(int task, Rng& rng);
   void InitScaledNormal(int task, float scale, Rng& rng);
 
@@ -54,10 +73,22 @@ class StackedAffine {
   const float* Bias(int task) const { return params_->Value(bias_) + task * out_dim_; }
   float* WeightGrad(int task) { return params_->Grad(weight_) + task * out_dim_ * in_dim_; }
   float* BiasGrad(int task) { return params_->Grad(bias_) + task * out_dim_; }
+  ParamSet& params() { return *params_; }
+  const ParamSet& params() const { return *params_; }
+  // Whether Backward writes weight gradients: asked for and the group not frozen.
+  bool WritesWeightGrads(bool param_grads) const {
+    return param_grads && !params_->frozen(group_);
+  }
 
  private:
   void CheckRows(const char* what, ConstMatrixView v, int64_t cols,
                  int64_t rows_per_task) const;
+  void CheckSlab(const char* what, size_t size) const;
+  // Task k's weight (out_dim x in_dim) and bias (out_dim) inside a slab-shaped vector.
+  int64_t WeightOffset(int task) const {
+    return params_->tensors()[weight_].offset + task * out_dim_ * in_dim_;
+  }
+  int64_t BiasOffset(int task) const { return params_->tensors()[bias_].offset + task * out_dim_; }
 
   ParamSet* params_;
   int num_tasks_;

@@ -2,6 +2,11 @@
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <span>
+#include <vector>
 
 #include "test_util.h"
 
@@ -154,6 +159,135 @@ TEST(Mlp, ParallelTasksEqualEachTaskRunAlone) {
       }
     }
   }
+}
+
+// ---- functional forward/backward at a caller-owned parameter vector ----
+
+struct FunctionalNet {
+  ParamSet params;
+  Mlp mlp;
+  FunctionalNet(int tasks)
+      : mlp(params, "pi", tasks, {5, 9, 7, 3}, Activation::kTanh, Activation::kNone,
+            params.AddGroup("net")) {
+    params.Allocate();
+  }
+};
+
+std::vector<float> Snapshot(std::span<const float> s) { return {s.begin(), s.end()}; }
+
+TEST(MlpFunctional, AtStoredValuesEqualsOrdinaryBitForBit) {
+  for (int tasks : {1, 3}) {
+    const int64_t rpt = 4, rows = tasks * rpt;
+    FunctionalNet net(tasks);
+    Rng rng(41);
+    for (int k = 0; k < tasks; ++k) net.mlp.InitFanInUniform(k, rng);
+    RowMatrix x = RandomMatrix(rows, 5, rng), c = RandomMatrix(rows, 3, rng);
+    RowMatrix dx_a(rows, 5), dx_b(rows, 5);
+    MatrixView dxa = View(dx_a), dxb = View(dx_b);
+    MlpCache a = net.mlp.MakeCache(rows), b = net.mlp.MakeCache(rows);
+    net.mlp.Forward(View(x), rpt, a);
+    net.mlp.Backward(View(x), View(c), rpt, a, 0.5f, true, &dxa);
+    const std::vector<float> stored_grads = Snapshot(net.params.grads());
+    const std::vector<float> stored_values = Snapshot(net.params.values());
+    std::vector<float> values = stored_values, grads(net.params.size(), 0.0f);
+    net.mlp.Forward(values, View(x), rpt, b);
+    net.mlp.Backward(values, grads, View(x), View(c), rpt, b, 0.5f, true, &dxb);
+    for (size_t l = 0; l < a.out.size(); ++l) {
+      EXPECT_TRUE(testing::BitEqual({a.out[l].data(), size_t(a.out[l].size())},
+                                    {b.out[l].data(), size_t(b.out[l].size())}))
+          << "tasks " << tasks << " layer " << l;
+    }
+    EXPECT_TRUE(testing::BitEqual(grads, stored_grads)) << "tasks " << tasks;
+    EXPECT_TRUE(testing::BitEqual({dx_a.data(), size_t(dx_a.size())},
+                                  {dx_b.data(), size_t(dx_b.size())}));
+    // the stored slab is untouched by the functional calls
+    EXPECT_TRUE(testing::BitEqual(net.params.grads(), stored_grads));
+    EXPECT_TRUE(testing::BitEqual(net.params.values(), stored_values));
+  }
+}
+
+// At θ' != θ: equals a second network that stores θ', and gradients land in the external buffer
+// only (they accumulate there, as ParamSet gradients do).
+TEST(MlpFunctional, AtOtherValuesEqualsACopyHoldingThem) {
+  for (int tasks : {1, 3}) {
+    const int64_t rpt = 4, rows = tasks * rpt;
+    FunctionalNet net(tasks), copy(tasks);
+    Rng rng(42);
+    for (int k = 0; k < tasks; ++k) net.mlp.InitFanInUniform(k, rng);
+    std::vector<float> theta_prime = Snapshot(net.params.values());
+    for (float& v : theta_prime) v += static_cast<float>(0.1 * rng.Normal());
+    std::copy(theta_prime.begin(), theta_prime.end(), copy.params.values().begin());
+    const std::vector<float> stored = Snapshot(net.params.values());
+    RowMatrix x = RandomMatrix(rows, 5, rng), c = RandomMatrix(rows, 3, rng);
+    MlpCache a = net.mlp.MakeCache(rows), b = copy.mlp.MakeCache(rows);
+    std::vector<float> grads(net.params.size(), 0.0f);
+    for (int rep = 0; rep < 2; ++rep) {  // twice: accumulation
+      net.mlp.Forward(theta_prime, View(x), rpt, a);
+      net.mlp.Backward(theta_prime, grads, View(x), View(c), rpt, a, 1.0f, true, nullptr);
+      copy.mlp.Forward(View(x), rpt, b);
+      copy.mlp.Backward(View(x), View(c), rpt, b, 1.0f, true, nullptr);
+    }
+    ConstMatrixView ya = net.mlp.Output(a, rows), yb = copy.mlp.Output(b, rows);
+    EXPECT_TRUE(testing::BitEqual({ya.data, size_t(rows * 3)}, {yb.data, size_t(rows * 3)}));
+    EXPECT_TRUE(testing::BitEqual(grads, copy.params.grads()));
+    EXPECT_TRUE(testing::BitEqual(net.params.values(), stored));
+    for (float g : net.params.grads()) ASSERT_EQ(g, 0.0f);
+  }
+}
+
+// MAML's inner loop: one θ'_i per task, task i's rows evaluated at θ'_i concurrently, each
+// gradient into its own buffer, equals doing them one after another.
+TEST(MlpFunctional, ConcurrentRowRangesAtPerTaskVectors) {
+  const int tasks = 4;
+  const int64_t rpt = 6, rows = tasks * rpt;
+  FunctionalNet net(1);
+  Rng rng(43);
+  net.mlp.InitFanInUniform(0, rng);
+  std::vector<std::vector<float>> theta(tasks), grads(tasks), serial_grads(tasks);
+  for (int k = 0; k < tasks; ++k) {
+    theta[k] = Snapshot(net.params.values());
+    for (float& v : theta[k]) v += static_cast<float>(0.05 * rng.Normal());
+    grads[k].assign(net.params.size(), 0.0f);
+  }
+  RowMatrix x = RandomMatrix(rows, 5, rng), c = RandomMatrix(rows, 3, rng);
+  MlpCache cache = net.mlp.MakeCache(rows);
+  RowMatrix y_serial(rows, 3);
+  for (int k = 0; k < tasks; ++k) {
+    ConstMatrixView xk{x.data() + k * rpt * 5, rpt, 5}, ck{c.data() + k * rpt * 3, rpt, 3};
+    MlpCache one = net.mlp.MakeCache(rpt);
+    serial_grads[k].assign(net.params.size(), 0.0f);
+    net.mlp.Forward(theta[k], xk, rpt, one);
+    net.mlp.Backward(theta[k], serial_grads[k], xk, ck, rpt, one, 1.0f, true, nullptr);
+    std::copy_n(net.mlp.Output(one, rpt).data, rpt * 3, y_serial.data() + k * rpt * 3);
+  }
+  tbb::parallel_for(0, tasks, [&](int k) {
+    net.mlp.ForwardRows(theta[k], 0, View(x), k * rpt, rpt, cache, Exec::kSerial);
+    net.mlp.BackwardRows(theta[k], grads[k], 0, View(x), View(c), k * rpt, rpt, cache, 1.0f,
+                         true, nullptr, Exec::kSerial);
+  });
+  for (int k = 0; k < tasks; ++k) {
+    testing::ExpectNear({net.mlp.Output(cache, rows).data + k * rpt * 3, rpt, 3},
+                        {y_serial.data() + k * rpt * 3, rpt, 3}, 1e-6, "y");
+    for (size_t i = 0; i < grads[k].size(); ++i)
+      ASSERT_NEAR(grads[k][i], serial_grads[k][i], 1e-5 * (1 + std::abs(serial_grads[k][i])))
+          << "task " << k << " at " << i;
+  }
+}
+
+TEST(MlpFunctional, RejectsVectorsOfTheWrongSize) {
+  FunctionalNet net(1);
+  MlpCache cache = net.mlp.MakeCache(2);
+  RowMatrix x(2, 5), c(2, 3);
+  std::vector<float> short_values(net.params.size() - 1), values(net.params.size());
+  std::vector<float> grads(net.params.size()), none;
+  EXPECT_THROW(net.mlp.Forward(short_values, View(x), 2, cache), Error);
+  net.mlp.Forward(values, View(x), 2, cache);
+  EXPECT_THROW(net.mlp.Backward(values, none, View(x), View(c), 2, cache, 1.0f, true, nullptr),
+               Error);
+  // no weight gradients wanted: no gradient vector needed
+  net.mlp.Backward(values, none, View(x), View(c), 2, cache, 1.0f, false, nullptr);
+  net.params.SetFrozen(net.mlp.group(), true);
+  net.mlp.Backward(values, none, View(x), View(c), 2, cache, 1.0f, true, nullptr);
 }
 
 TEST(Mlp, RejectsRowsAboveCapacity) {

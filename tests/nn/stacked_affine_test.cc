@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <vector>
+
 #include "nn/affine.h"
 #include "test_util.h"
 
@@ -81,6 +84,28 @@ TEST(StackedAffine, FrozenGroupDoesNoWeightGradientWorkButPassesInputGradients) 
   for (float g : f.params.grads()) ASSERT_EQ(g, 0.0f);
   EXPECT_TRUE(dx_free == dx_frozen);
   EXPECT_GT(dx_frozen.norm(), 0.0f);
+}
+
+// Functional form at a perturbed vector: the result of the ordinary form after writing that
+// vector into the slab, and gradients into the caller's vector only.
+TEST(StackedAffine, FunctionalFormAtAVectorEqualsStoringIt) {
+  Fixture f;
+  std::vector<float> theta(f.params.values().begin(), f.params.values().end());
+  for (float& v : theta) v += static_cast<float>(0.1 * f.rng.Normal());
+  std::vector<float> grads(theta.size(), 0.0f);
+  RowMatrix y(kTasks * kRows, kOut), dx(kTasks * kRows, kIn), dx_ref(kTasks * kRows, kIn);
+  MatrixView dx_view = View(dx), dx_ref_view = View(dx_ref);
+  f.layer.Forward(theta, View(f.x), kRows, View(y));
+  f.layer.Backward(theta, grads, View(f.x), View(f.c), kRows, 1.0f, true, &dx_view);
+  for (float g : f.params.grads()) ASSERT_EQ(g, 0.0f);
+  std::copy(theta.begin(), theta.end(), f.params.values().begin());
+  f.Loss();
+  f.layer.Backward(View(f.x), View(f.c), kRows, 1.0f, true, &dx_ref_view);
+  EXPECT_TRUE(y == f.y);
+  EXPECT_TRUE(dx == dx_ref);
+  EXPECT_TRUE(testing::BitEqual(grads, f.params.grads()));
+  std::vector<float> short_theta(theta.size() - 1);
+  EXPECT_THROW(f.layer.Forward(short_theta, View(f.x), kRows, View(y)), Error);
 }
 
 TEST(StackedAffine, RejectsWrongShapes) {
