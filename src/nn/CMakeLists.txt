@@ -4,16 +4,22 @@ add_library(apb_nn STATIC
   affine.cc
   apb_policy.cc
   checkpoint.cc
+  concat.cc
+  diag_gaussian.cc
   flat_ops.cc
   gemm.cc
+  gaussian_head.cc
+  gaussian_kl.cc
   gemm_avx512.cc
   grad_clip.cc
   init.cc
+  log_std_param.cc
   lr_schedule.cc
   mlp.cc
   params.cc
   sgd.cc
   stacked_affine.cc
+  tanh_gaussian.cc
   twin_critic.cc
 )
 target_link_libraries(apb_nn PUBLIC apb_common apb_storage Eigen3::Eigen TBB::tbb)
