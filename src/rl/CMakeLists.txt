@@ -18,5 +18,6 @@ add_library(apb_rl STATIC
   # one file pair per algorithm
   algos/td3.cc
   algos/td3_learner.cc
+  algos/sac.cc
 )
 target_link_libraries(apb_rl PUBLIC apb_common apb_nn apb_sim apb_storage TBB::tbb)

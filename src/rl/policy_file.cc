@@ -56,6 +56,11 @@ LoadedPolicy LoadPolicy(const std::string& path) {
   LoadedPolicy out;
   {
     h5::File f = h5::File::OpenReadOnly(path);
+    // other learners' policy files (apb sac) name their kind
+    if (H5Aexists(f.id(), "policy_kind") > 0) {
+      f.Fail("/", "a '" + f.ReadStringAttribute("/", "policy_kind") +
+                      "' policy (written by apb sac), not an APB/TD3 actor");
+    }
     nn::ApbPolicyConfig& c = out.info.config;
     c.num_tasks = static_cast<int>(f.ReadIntAttribute("/", "policy_num_tasks"));
     c.obs_dim = f.ReadIntAttribute("/", "policy_obs_dim");

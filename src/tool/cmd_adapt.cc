@@ -20,10 +20,11 @@ namespace apb::tool {
 namespace {
 
 struct AdaptFlags {
-  std::string preset, family, out, backbone, explore;
+  std::string preset, out, backbone, explore;
   bool random_backbone = false, scratch = false;
-  double param = 0.0, param_noise = 0.0, init_scale = 0.0;
-  int seeds = 1, reset_every = 0;
+  TaskFlags task;
+  double param_noise = 0.0, init_scale = 0.0;
+  int reset_every = 0;
   RunFlags run;
 };
 
@@ -55,11 +56,7 @@ rl::Td3RunConfig ResolveConfig(const AdaptFlags& f, CLI::App* cmd) {
     preset.CheckAllKeysUsed({"meta_train"});
   }
   auto given = [&](const char* flag) { return cmd->count(flag) > 0; };
-  if (given("--seeds") && (f.seeds < 1 || f.seeds > 4096))
-    throw Error("--seeds " + std::to_string(f.seeds) + ": must be in [1, 4096]");
-  if (given("--family")) c.loop.family = f.family;
-  if (given("--param") || given("--seeds"))
-    c.loop.params.assign(f.seeds, given("--param") ? f.param : c.loop.params.at(0));
+  ApplyTaskFlags(*cmd, f.task, &c.loop);
   ApplyRunFlags(*cmd, f.run, &c.loop, &c.learner.td3.batch_size);
   rl::Td3LearnerConfig& l = c.learner;
   if (given("--explore")) l.explore = f.explore;
@@ -105,9 +102,7 @@ void RegisterAdapt(CLI::App& app) {
   cmd->add_flag("--random-backbone", f->random_backbone, "frozen random backbone (APB random init)");
   cmd->add_flag("--scratch", f->scratch, "train everything from scratch (the TD3 baseline)");
   cmd->add_option("--preset", f->preset, "preset name (data/presets) or TOML file; reads [adapt]");
-  cmd->add_option("--family", f->family, "task family");
-  cmd->add_option("--param", f->param, "the OOD task parameter");
-  cmd->add_option("--seeds", f->seeds, "independent seeds in lockstep (default 1)");
+  AddTaskFlags(cmd, &f->task);
   AddRunFlags(cmd, "seed", &f->run);
   cmd->add_option("--explore", f->explore, "param (parameter noise on g, h) or action");
   cmd->add_option("--param-noise", f->param_noise, "parameter noise sigma");

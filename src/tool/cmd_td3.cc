@@ -20,9 +20,8 @@ namespace apb::tool {
 namespace {
 
 struct Td3Flags {
-  std::string preset, family, out;
-  double param = 0.0;
-  int seeds = 1;
+  std::string preset, out;
+  TaskFlags task;
   RunFlags run;
   double expl_noise = 0.0, param_noise = 0.0;
   std::string explore;
@@ -40,11 +39,7 @@ void Run(const Td3Flags& f, CLI::App* cmd) {
     preset.CheckAllKeysUsed();
   }
   auto given = [&](const char* flag) { return cmd->count(flag) > 0; };
-  if (given("--seeds") && (f.seeds < 1 || f.seeds > 4096))
-    throw Error("--seeds " + std::to_string(f.seeds) + ": must be in [1, 4096]");
-  if (given("--family")) config.loop.family = f.family;
-  if (given("--param") || given("--seeds"))
-    config.loop.params.assign(f.seeds, given("--param") ? f.param : config.loop.params.at(0));
+  ApplyTaskFlags(*cmd, f.task, &config.loop);
   ApplyRunFlags(*cmd, f.run, &config.loop, &config.learner.td3.batch_size);
   rl::Td3LearnerConfig& l = config.learner;
   if (given("--expl-noise")) l.expl_noise = f.expl_noise;
@@ -87,9 +82,7 @@ void RegisterTd3(CLI::App& app) {
   auto f = std::make_shared<Td3Flags>();
   CLI::App* cmd = app.add_subcommand("td3", "Standard TD3 on one task, K seeds in lockstep");
   cmd->add_option("--preset", f->preset, "preset name (data/presets) or TOML file");
-  cmd->add_option("--family", f->family, "task family");
-  cmd->add_option("--param", f->param, "task parameter (velocity, direction, angle, alpha)");
-  cmd->add_option("--seeds", f->seeds, "independent learners in lockstep (default 1)");
+  AddTaskFlags(cmd, &f->task);
   AddRunFlags(cmd, "learner", &f->run);
   cmd->add_option("--expl-noise", f->expl_noise, "Gaussian action noise sigma");
   cmd->add_option("--explore", f->explore, "exploration: action (Gaussian) or param (parameter noise)");

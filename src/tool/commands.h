@@ -7,6 +7,7 @@ namespace apb::tool {
 
 void RegisterBenchSim(CLI::App& app);  // apb bench-sim
 void RegisterTd3(CLI::App& app);       // apb td3
+void RegisterSac(CLI::App& app);       // apb sac
 void RegisterMetaTrain(CLI::App& app); // apb meta-train
 void RegisterAdapt(CLI::App& app);     // apb adapt
 void RegisterTheory(CLI::App& app);  // apb theory

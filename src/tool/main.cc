@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   apb::tool::RegisterBenchSim(app);
   apb::tool::RegisterTd3(app);
+  apb::tool::RegisterSac(app);
   apb::tool::RegisterMetaTrain(app);
   apb::tool::RegisterAdapt(app);
   apb::tool::RegisterTheory(app);

@@ -7,6 +7,21 @@
 
 namespace apb::tool {
 
+void AddTaskFlags(CLI::App* cmd, TaskFlags* f) {
+  cmd->add_option("--family", f->family, "task family");
+  cmd->add_option("--param", f->param, "task parameter (velocity, direction, angle, alpha)");
+  cmd->add_option("--seeds", f->seeds, "independent learners in lockstep (default 1)");
+}
+
+void ApplyTaskFlags(const CLI::App& cmd, const TaskFlags& f, rl::OffPolicyConfig* loop) {
+  auto given = [&](const char* flag) { return cmd.count(flag) > 0; };
+  if (given("--seeds") && (f.seeds < 1 || f.seeds > 4096))
+    throw Error("--seeds " + std::to_string(f.seeds) + ": must be in [1, 4096]");
+  if (given("--family")) loop->family = f.family;
+  if (given("--param") || given("--seeds"))
+    loop->params.assign(f.seeds, given("--param") ? f.param : loop->params.at(0));
+}
+
 void AddRunFlags(CLI::App* cmd, const char* unit, RunFlags* f) {
   const std::string per = std::string(" per ") + unit;
   cmd->add_option("--steps", f->steps, "environment steps" + per);

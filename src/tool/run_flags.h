@@ -22,6 +22,18 @@ struct RunFlags {
   bool overwrite = false;            // a fresh run may replace the run in --out
 };
 
+// The task of a single-task run: --family, --param and --seeds (K learners on that task).
+struct TaskFlags {
+  std::string family;
+  double param = 0.0;
+  int seeds = 1;
+};
+
+void AddTaskFlags(CLI::App* cmd, TaskFlags* flags);
+// Overrides loop->family and loop->params (K copies of --param, or of the preset's first
+// parameter) where the flags were given; --seeds outside [1, 4096] is an error.
+void ApplyTaskFlags(const CLI::App& cmd, const TaskFlags& flags, rl::OffPolicyConfig* loop);
+
 // `unit` names what a step counts for in the help ("learner", "task", "seed").
 void AddRunFlags(CLI::App* cmd, const char* unit, RunFlags* flags);
 

@@ -1,3 +1,5 @@
 apb_add_test(tool_test SOURCES preset_test.cc LIBS apb_tool)
-add_test(NAME tool_resume_test
-         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume_test.sh $<TARGET_FILE:apb>)
+foreach(cmd td3 sac)
+  add_test(NAME tool_resume_${cmd}_test
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume_test.sh $<TARGET_FILE:apb> ${cmd})
+endforeach()
