@@ -1,9 +1,9 @@
 // Adam (Kingma & Ba; PyTorch's update form) over one ParamSet, one flat loop per group, with a
 // learning rate, a step count and a decoupled weight decay per group. A non-zero decay makes it
 // AdamW (Loshchilov & Hutter; torch.optim.AdamW: p *= 1 - lr * decay before the Adam update), as
-// Meta-DT trains its transformer; decay 0 runs the plain Adam loop, bit for bit. Frozen groups are skipped entirely: their values
-// and moments stay bit-identical. Per-task Adam of stacked per-task weights is this same
-// update: it is elementwise and all tasks step together.
+// Meta-DT trains its transformer; decay 0 runs the plain Adam loop, bit for bit. Frozen groups
+// are skipped entirely: their values and moments stay bit-identical. Per-task Adam of stacked
+// per-task weights is this same update: it is elementwise and all tasks step together.
 #pragma once
 
 #include <cstdint>
@@ -21,7 +21,7 @@ struct AdamConfig {
   float beta1 = 0.9f;
   float beta2 = 0.999f;
   float eps = 1e-8f;
-  float weight_decay = 0.0f;    // decoupled (AdamW), default for every group; 0 is plain Adam
+  float weight_decay = 0.0f;  // decoupled (AdamW), default for every group; 0 is plain Adam
   void Validate() const;
 };
 

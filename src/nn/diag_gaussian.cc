@@ -45,8 +45,8 @@ void SampleStandardNormal(std::span<Rng> streams, MatrixView eps) {
 }
 
 void GaussianSample(const DiagGaussian& g, ConstMatrixView eps, MatrixView x) {
-  const int64_t run = CheckGaussian("GaussianSample", "GaussianSample mean",
-                                    "GaussianSample log_std", g);
+  const int64_t run =
+      CheckGaussian("GaussianSample", "GaussianSample mean", "GaussianSample log_std", g);
   const int64_t rows = g.mean.rows, dim = g.mean.cols;
   CheckShape("GaussianSample eps", eps, rows, dim);
   CheckShape("GaussianSample x", x, rows, dim);
@@ -84,8 +84,8 @@ void GaussianSampleBackward(const DiagGaussian& g, ConstMatrixView eps, ConstMat
 }
 
 void GaussianLogProb(const DiagGaussian& g, ConstMatrixView x, MatrixView log_prob) {
-  const int64_t run = CheckGaussian("GaussianLogProb", "GaussianLogProb mean",
-                                    "GaussianLogProb log_std", g);
+  const int64_t run =
+      CheckGaussian("GaussianLogProb", "GaussianLogProb mean", "GaussianLogProb log_std", g);
   const int64_t rows = g.mean.rows, dim = g.mean.cols;
   CheckShape("GaussianLogProb x", x, rows, dim);
   CheckShape("GaussianLogProb log_prob", log_prob, rows, 1);
@@ -103,8 +103,8 @@ void GaussianLogProb(const DiagGaussian& g, ConstMatrixView x, MatrixView log_pr
   });
 }
 
-void GaussianLogProbBackward(const DiagGaussian& g, ConstMatrixView x,
-                             ConstMatrixView d_log_prob, DiagGaussianGrad d, MatrixView d_x) {
+void GaussianLogProbBackward(const DiagGaussian& g, ConstMatrixView x, ConstMatrixView d_log_prob,
+                             DiagGaussianGrad d, MatrixView d_x) {
   const int64_t run = CheckGaussian("GaussianLogProbBackward", "GaussianLogProbBackward mean",
                                     "GaussianLogProbBackward log_std", g);
   const int64_t rows = g.mean.rows, dim = g.mean.cols;

@@ -54,8 +54,8 @@ void GaussianSampleBackward(const DiagGaussian& g, ConstMatrixView eps, ConstMat
 void GaussianLogProb(const DiagGaussian& g, ConstMatrixView x, MatrixView log_prob);
 // Backward given d_log_prob (rows x 1), with z = (x - mean) / std: d.mean += d * z / std,
 // d.log_std += d * (z^2 - 1), d_x (rows x dim; null data skips) += -d * z / std.
-void GaussianLogProbBackward(const DiagGaussian& g, ConstMatrixView x,
-                             ConstMatrixView d_log_prob, DiagGaussianGrad d, MatrixView d_x);
+void GaussianLogProbBackward(const DiagGaussian& g, ConstMatrixView x, ConstMatrixView d_log_prob,
+                             DiagGaussianGrad d, MatrixView d_x);
 
 // entropy (rows x 1) = sum_j (log_std_j + log(2 pi e) / 2); rows = entropy.rows.
 void GaussianEntropy(ConstMatrixView log_std, MatrixView entropy);

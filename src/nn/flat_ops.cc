@@ -17,8 +17,8 @@ constexpr int64_t kGrain = 1 << 15;
 
 void CheckSizes(const char* op, size_t a, size_t b) {
   if (a != b) {
-    throw Error(std::string("nn: ") + op + " of vectors of sizes " + std::to_string(a) +
-                " and " + std::to_string(b));
+    throw Error(std::string("nn: ") + op + " of vectors of sizes " + std::to_string(a) + " and " +
+                std::to_string(b));
   }
 }
 

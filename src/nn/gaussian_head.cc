@@ -25,7 +25,8 @@ void SplitMeanLogStd(ConstMatrixView out, LogStdBounds bounds, MatrixView mean,
     for (int64_t r = r0; r < r1; ++r) {
       const float* o = out.Row(r);
       std::memcpy(mean.Row(r), o, dim * sizeof(float));
-      for (int64_t j = 0; j < dim; ++j) log_std.Row(r)[j] = std::clamp(o[dim + j], bounds.min, bounds.max);
+      for (int64_t j = 0; j < dim; ++j)
+        log_std.Row(r)[j] = std::clamp(o[dim + j], bounds.min, bounds.max);
     }
   });
 }

@@ -18,8 +18,7 @@ struct LogStdBounds {
 };
 
 // mean (rows x dim) = out[:, :dim]; log_std (rows x dim) = clamp(out[:, dim:], min, max).
-void SplitMeanLogStd(ConstMatrixView out, LogStdBounds bounds, MatrixView mean,
-                     MatrixView log_std);
+void SplitMeanLogStd(ConstMatrixView out, LogStdBounds bounds, MatrixView mean, MatrixView log_std);
 // d_out (rows x 2 dim) is OVERWRITTEN (it feeds a layer's Backward) with [d_mean | d_log_std
 // masked by the clamp]; `out` is the raw network output the split read.
 void JoinMeanLogStdGrad(ConstMatrixView out, LogStdBounds bounds, ConstMatrixView d_mean,

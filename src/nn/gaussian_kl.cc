@@ -99,8 +99,7 @@ void GaussianKlToStandard(const DiagGaussian& g, MatrixView kl) {
   });
 }
 
-void GaussianKlToStandardBackward(const DiagGaussian& g, ConstMatrixView d_kl,
-                                  DiagGaussianGrad d) {
+void GaussianKlToStandardBackward(const DiagGaussian& g, ConstMatrixView d_kl, DiagGaussianGrad d) {
   const int64_t rows = g.mean.rows, dim = g.mean.cols;
   CheckShape("GaussianKlToStandardBackward mean", g.mean, rows, dim);
   CheckShape("GaussianKlToStandardBackward log_std", g.log_std, g.log_std.rows, dim);

@@ -23,7 +23,6 @@ void GaussianKlBackward(const DiagGaussian& p, const DiagGaussian& q, ConstMatri
 // kl (rows x 1) = KL(g ‖ N(0, I)) = sum_j [(std^2 + mean^2) / 2 - log_std - 1/2].
 void GaussianKlToStandard(const DiagGaussian& g, MatrixView kl);
 // Backward given d_kl (rows x 1): d.mean += d mean, d.log_std += d (std^2 - 1).
-void GaussianKlToStandardBackward(const DiagGaussian& g, ConstMatrixView d_kl,
-                                  DiagGaussianGrad d);
+void GaussianKlToStandardBackward(const DiagGaussian& g, ConstMatrixView d_kl, DiagGaussianGrad d);
 
 }  // namespace apb::nn

@@ -67,16 +67,15 @@ void Mlp::Forward(ConstMatrixView x, int64_t rows_per_task, MlpCache& cache) con
 }
 
 void Mlp::BackwardRows(int task, ConstMatrixView x, ConstMatrixView d_y, int64_t r0, int64_t n,
-                       MlpCache& cache, float scale, bool param_grads, MatrixView* d_x,
-                       Exec exec) {
-  BackwardRows(params().values(), params().grads(), task, x, d_y, r0, n, cache, scale,
-               param_grads, d_x, exec);
+                       MlpCache& cache, float scale, bool param_grads, MatrixView* d_x, Exec exec) {
+  BackwardRows(params().values(), params().grads(), task, x, d_y, r0, n, cache, scale, param_grads,
+               d_x, exec);
 }
 
-void Mlp::Backward(ConstMatrixView x, ConstMatrixView d_y, int64_t rows_per_task,
-                   MlpCache& cache, float scale, bool param_grads, MatrixView* d_x) {
-  Backward(params().values(), params().grads(), x, d_y, rows_per_task, cache, scale,
-           param_grads, d_x);
+void Mlp::Backward(ConstMatrixView x, ConstMatrixView d_y, int64_t rows_per_task, MlpCache& cache,
+                   float scale, bool param_grads, MatrixView* d_x) {
+  Backward(params().values(), params().grads(), x, d_y, rows_per_task, cache, scale, param_grads,
+           d_x);
 }
 
 // ---- at caller-owned slab-shaped vectors ----
@@ -144,8 +143,8 @@ void Mlp::Backward(std::span<const float> values, std::span<float> grads, ConstM
   if (d_x != nullptr) CheckShape("Mlp d_x", *d_x, rows, in_dim());
   CheckSlabs(values, grads, param_grads);
   if (num_tasks_ == 1) {
-    return BackwardRows(values, grads, 0, x, d_y, 0, rows_per_task, cache, scale, param_grads,
-                        d_x, Exec::kParallel);
+    return BackwardRows(values, grads, 0, x, d_y, 0, rows_per_task, cache, scale, param_grads, d_x,
+                        Exec::kParallel);
   }
   tbb::parallel_for(0, num_tasks_, [&](int k) {
     BackwardRows(values, grads, k, x, d_y, k * rows_per_task, rows_per_task, cache, scale,

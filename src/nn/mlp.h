@@ -74,9 +74,8 @@ class Mlp {
                 ConstMatrixView d_y, int64_t rows_per_task, MlpCache& cache, float scale,
                 bool param_grads, MatrixView* d_x) const;
   void BackwardRows(std::span<const float> values, std::span<float> grads, int task,
-                    ConstMatrixView x, ConstMatrixView d_y, int64_t r0, int64_t n,
-                    MlpCache& cache, float scale, bool param_grads, MatrixView* d_x,
-                    Exec exec) const;
+                    ConstMatrixView x, ConstMatrixView d_y, int64_t r0, int64_t n, MlpCache& cache,
+                    float scale, bool param_grads, MatrixView* d_x, Exec exec) const;
 
   void InitFanInUniform(int task, Rng& rng);
 

@@ -59,8 +59,9 @@ void ForRowBlocks(int64_t rows, int64_t run, Fn&& fn) {
   const int64_t runs = rows / run;
   const int64_t grain = std::max<int64_t>(1, kRowGrain / run);
   if (runs <= grain) return fn(int64_t{0}, rows);
-  tbb::parallel_for(tbb::blocked_range<int64_t>(0, runs, grain),
-                    [&](const tbb::blocked_range<int64_t>& r) { fn(r.begin() * run, r.end() * run); });
+  tbb::parallel_for(
+      tbb::blocked_range<int64_t>(0, runs, grain),
+      [&](const tbb::blocked_range<int64_t>& r) { fn(r.begin() * run, r.end() * run); });
 }
 
 // Sums the contributions of consecutive rows to column j of a broadcast gradient row in double,

@@ -50,8 +50,8 @@ void StackedAffine::Forward(ConstMatrixView x, int64_t rows_per_task, MatrixView
 void StackedAffine::BackwardRows(int task, ConstMatrixView x, ConstMatrixView d_y, int64_t r0,
                                  int64_t n, float scale, bool param_grads, MatrixView* d_x,
                                  Exec exec) {
-  BackwardRows(params_->values(), params_->grads(), task, x, d_y, r0, n, scale, param_grads,
-               d_x, exec);
+  BackwardRows(params_->values(), params_->grads(), task, x, d_y, r0, n, scale, param_grads, d_x,
+               exec);
 }
 
 void StackedAffine::Backward(ConstMatrixView x, ConstMatrixView d_y, int64_t rows_per_task,
@@ -68,8 +68,8 @@ void StackedAffine::ForwardRows(std::span<const float> values, int task, ConstMa
                 values.data() + BiasOffset(task), y.Row(r0), exec);
 }
 
-void StackedAffine::Forward(std::span<const float> values, ConstMatrixView x,
-                            int64_t rows_per_task, MatrixView y) const {
+void StackedAffine::Forward(std::span<const float> values, ConstMatrixView x, int64_t rows_per_task,
+                            MatrixView y) const {
   CheckRows("StackedAffine x", x, in_dim_, rows_per_task);
   CheckRows("StackedAffine y", y, out_dim_, rows_per_task);
   CheckSlab("values", values.size());
@@ -79,15 +79,14 @@ void StackedAffine::Forward(std::span<const float> values, ConstMatrixView x,
   });
 }
 
-void StackedAffine::BackwardRows(std::span<const float> values, std::span<float> grads,
-                                 int task, ConstMatrixView x, ConstMatrixView d_y, int64_t r0,
-                                 int64_t n, float scale, bool param_grads, MatrixView* d_x,
-                                 Exec exec) const {
+void StackedAffine::BackwardRows(std::span<const float> values, std::span<float> grads, int task,
+                                 ConstMatrixView x, ConstMatrixView d_y, int64_t r0, int64_t n,
+                                 float scale, bool param_grads, MatrixView* d_x, Exec exec) const {
   CheckSlab("values", values.size());
   const bool weights = WritesWeightGrads(param_grads);
   if (weights) CheckSlab("grads", grads.size());
-  AffineBackward(n, in_dim_, out_dim_, x.Row(r0), values.data() + WeightOffset(task),
-                 d_y.Row(r0), scale, d_x != nullptr ? d_x->Row(r0) : nullptr,
+  AffineBackward(n, in_dim_, out_dim_, x.Row(r0), values.data() + WeightOffset(task), d_y.Row(r0),
+                 scale, d_x != nullptr ? d_x->Row(r0) : nullptr,
                  weights ? grads.data() + WeightOffset(task) : nullptr,
                  weights ? grads.data() + BiasOffset(task) : nullptr, exec);
 }

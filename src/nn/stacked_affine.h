@@ -76,9 +76,7 @@ class StackedAffine {
   ParamSet& params() { return *params_; }
   const ParamSet& params() const { return *params_; }
   // Whether Backward writes weight gradients: asked for and the group not frozen.
-  bool WritesWeightGrads(bool param_grads) const {
-    return param_grads && !params_->frozen(group_);
-  }
+  bool WritesWeightGrads(bool param_grads) const { return param_grads && !params_->frozen(group_); }
 
  private:
   void CheckRows(const char* what, ConstMatrixView v, int64_t cols,

@@ -34,9 +34,9 @@ TEST_P(ActivationTest, BackwardMatchesFiniteDifferences) {
 }
 
 INSTANTIATE_TEST_SUITE_P(All, ActivationTest,
-                         ::testing::Values(Activation::kNone, Activation::kRelu,
-                                           Activation::kTanh, Activation::kSigmoid,
-                                           Activation::kSoftplus, Activation::kExp));
+                         ::testing::Values(Activation::kNone, Activation::kRelu, Activation::kTanh,
+                                           Activation::kSigmoid, Activation::kSoftplus,
+                                           Activation::kExp));
 
 // Forward against the definitions in double, including inputs where a naive float formula
 // overflows (softplus(100) = 100, sigmoid(-100) = 0) or cancels (softplus(-30) = e^-30).
@@ -49,7 +49,8 @@ TEST(Activation, ExpBasedForwardMatchesDoubleDefinitions) {
       const double x = z[i];
       double want = 0;
       if (act == Activation::kSigmoid) want = 1.0 / (1.0 + std::exp(-x));
-      if (act == Activation::kSoftplus) want = x > 0 ? x + std::log1p(std::exp(-x)) : std::log1p(std::exp(x));
+      if (act == Activation::kSoftplus)
+        want = x > 0 ? x + std::log1p(std::exp(-x)) : std::log1p(std::exp(x));
       if (act == Activation::kExp) want = std::exp(x);
       if (act == Activation::kExp && x > 80) continue;  // overflows float by design
       EXPECT_NEAR(y[i], want, 2e-7 * std::abs(want) + 1e-30) << ActivationName(act) << " at " << x;
@@ -69,19 +70,22 @@ TEST(Activation, ExpBasedBackwardMatchesDoubleDerivatives) {
     ActivationBackward(act, y.size(), y.data(), ones.data(), dz.data());
     for (size_t i = 0; i < z.size(); ++i) {
       const double x = z[i], s = 1.0 / (1.0 + std::exp(-x));
-      const double want = act == Activation::kSigmoid ? s * (1 - s)
-                          : act == Activation::kSoftplus ? s : std::exp(x);
+      const double want = act == Activation::kSigmoid    ? s * (1 - s)
+                          : act == Activation::kSoftplus ? s
+                                                         : std::exp(x);
       const double abs_tol = act == Activation::kSigmoid ? 1e-7 : 1e-30;
-      EXPECT_NEAR(dz[i], want, 1e-6 * std::abs(want) + abs_tol) << ActivationName(act) << " at " << x;
+      EXPECT_NEAR(dz[i], want, 1e-6 * std::abs(want) + abs_tol)
+          << ActivationName(act) << " at " << x;
     }
   }
 }
 
 TEST(Activation, ParallelEqualsSerialBitwise) {
-  for (Activation act : {Activation::kTanh, Activation::kSigmoid, Activation::kSoftplus,
-                         Activation::kExp}) {
+  for (Activation act :
+       {Activation::kTanh, Activation::kSigmoid, Activation::kSoftplus, Activation::kExp}) {
     Rng rng(12);
-    RowMatrix a = testing::RandomMatrix(300, 257, rng), b = a, c = testing::RandomMatrix(300, 257, rng);
+    RowMatrix a = testing::RandomMatrix(300, 257, rng), b = a,
+              c = testing::RandomMatrix(300, 257, rng);
     RowMatrix da(300, 257), db(300, 257);
     ActivationForward(act, a.size(), a.data(), Exec::kSerial);
     ActivationBackward(act, a.size(), a.data(), c.data(), da.data(), Exec::kSerial);

@@ -74,9 +74,11 @@ TEST_P(GaussianBroadcastTest, ReparameterisedSampleBackwardMatchesFiniteDifferen
   loss();
   for (int64_t r = 0; r < kRows; ++r)  // x = mean + std * eps, by hand
     for (int64_t j = 0; j < kDim; ++j)
-      EXPECT_NEAR(x(r, j), mean(r, j) + std::exp(log_std(r / (kRows / ls_rows), j)) * eps(r, j), 1e-6);
+      EXPECT_NEAR(x(r, j), mean(r, j) + std::exp(log_std(r / (kRows / ls_rows), j)) * eps(r, j),
+                  1e-6);
   RowMatrix d_mean = RowMatrix::Zero(kRows, kDim), d_ls = RowMatrix::Zero(ls_rows, kDim);
-  GaussianSampleBackward({View(mean), View(log_std)}, View(eps), View(c), {View(d_mean), View(d_ls)});
+  GaussianSampleBackward({View(mean), View(log_std)}, View(eps), View(c),
+                         {View(d_mean), View(d_ls)});
   auto span = [](RowMatrix& m) { return std::span<float>(m.data(), m.size()); };
   testing::ExpectGradient(span(mean), span(d_mean), loss, {}, "d_mean");
   testing::ExpectGradient(span(log_std), span(d_ls), loss, {}, "d_log_std");
@@ -101,8 +103,8 @@ TEST_P(GaussianBroadcastTest, EntropyAndItsBackward) {
   }
   RowMatrix d_ls = RowMatrix::Zero(ls_rows, kDim);
   GaussianEntropyBackward(View(log_std), View(c), View(d_ls));
-  testing::ExpectGradient({log_std.data(), size_t(log_std.size())}, {d_ls.data(), size_t(d_ls.size())},
-                          loss, {}, "d_log_std");
+  testing::ExpectGradient({log_std.data(), size_t(log_std.size())},
+                          {d_ls.data(), size_t(d_ls.size())}, loss, {}, "d_log_std");
 }
 
 INSTANTIATE_TEST_SUITE_P(Broadcasts, GaussianBroadcastTest, ::testing::Values(kRows, 3, 1));
@@ -166,8 +168,8 @@ TEST(DiagGaussian, BitIdenticalOnOneAndTwoThreads) {
     GaussianSample({View(mean), View(log_std)}, View(eps), View(x));
     GaussianLogProb({View(mean), View(log_std)}, View(x), View(logp));
     RowMatrix d_mean = RowMatrix::Zero(rows, dim), d_ls = RowMatrix::Zero(1, dim);
-    GaussianLogProbBackward({View(mean), View(log_std)}, View(x), View(c), {View(d_mean), View(d_ls)},
-                            MatrixView{});
+    GaussianLogProbBackward({View(mean), View(log_std)}, View(x), View(c),
+                            {View(d_mean), View(d_ls)}, MatrixView{});
     auto& r = result[threads - 1];
     r.assign(x.data(), x.data() + x.size());
     r.insert(r.end(), logp.data(), logp.data() + rows);

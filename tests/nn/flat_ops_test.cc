@@ -13,7 +13,8 @@ namespace apb::nn {
 namespace {
 
 TEST(FlatOps, MatchHandComputation) {
-  const std::vector<float> x = {1.0f, -2.0f, 0.5f, 3.0f, -1.5f, 2.0f, 0.25f, -4.0f, 1.0f, 7.0f, -0.125f};
+  const std::vector<float> x = {1.0f,  -2.0f, 0.5f, 3.0f, -1.5f,  2.0f,
+                                0.25f, -4.0f, 1.0f, 7.0f, -0.125f};
   std::vector<float> y = {0.5f, 1.0f, -3.0f, 2.0f, 2.0f, -1.0f, 8.0f, 0.5f, -2.0f, 1.0f, 4.0f};
   double dot = 0, sq = 0;
   for (size_t i = 0; i < x.size(); ++i) {

@@ -11,8 +11,10 @@ namespace {
 
 TEST(GaussianHead, SplitClampsAndJoinMasksTheClampedGradient) {
   RowMatrix out(2, 4);
-  out << 0.5f, -1.0f, 3.0f, -25.0f,   // log-std 3 and -25 outside [-20, 2]
-         2.0f, 4.0f, 2.0f, -20.0f;    // the bounds themselves: inside (torch.clamp)
+  // clang-format off
+  out << 0.5f, -1.0f, 3.0f, -25.0f,  // log-std 3 and -25 outside [-20, 2]
+         2.0f,  4.0f, 2.0f, -20.0f;  // the bounds themselves: inside (torch.clamp)
+  // clang-format on
   RowMatrix mean(2, 2), log_std(2, 2), d_out(2, 4);
   const LogStdBounds b;
   SplitMeanLogStd(View(out), b, View(mean), View(log_std));
@@ -25,8 +27,10 @@ TEST(GaussianHead, SplitClampsAndJoinMasksTheClampedGradient) {
   d_ls << 5, 6, 7, 8;
   JoinMeanLogStdGrad(View(out), b, View(d_mean), View(d_ls), View(d_out));
   RowMatrix want(2, 4);
+  // clang-format off
   want << 1, 2, 0, 0,
           3, 4, 7, 8;
+  // clang-format on
   EXPECT_TRUE(d_out == want);
 }
 

@@ -134,10 +134,10 @@ TEST(GaussianKl, ToStandardBackwardMatchesFiniteDifferences) {
     };
     RowMatrix dm = RowMatrix::Zero(kRows, kDim), dl = RowMatrix::Zero(ls_rows, kDim);
     GaussianKlToStandardBackward(f.p(), View(c), {View(dm), View(dl)});
-    testing::ExpectGradient({f.mp.data(), size_t(f.mp.size())}, {dm.data(), size_t(dm.size())}, loss,
-                            {}, "d_mean");
-    testing::ExpectGradient({f.lp.data(), size_t(f.lp.size())}, {dl.data(), size_t(dl.size())}, loss,
-                            {}, "d_log_std");
+    testing::ExpectGradient({f.mp.data(), size_t(f.mp.size())}, {dm.data(), size_t(dm.size())},
+                            loss, {}, "d_mean");
+    testing::ExpectGradient({f.lp.data(), size_t(f.lp.size())}, {dl.data(), size_t(dl.size())},
+                            loss, {}, "d_log_std");
   }
 }
 

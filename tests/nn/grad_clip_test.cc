@@ -14,7 +14,8 @@ namespace {
 struct Fixture {
   ParamSet p;
   int a = p.AddGroup("a"), b = p.AddGroup("b"), c = p.AddGroup("c");
-  int ta = p.AddTensor("ta", {2}, a), tb = p.AddTensor("tb", {1}, b), tc = p.AddTensor("tc", {1}, c);
+  int ta = p.AddTensor("ta", {2}, a), tb = p.AddTensor("tb", {1}, b),
+      tc = p.AddTensor("tc", {1}, c);
   Fixture() {
     p.Allocate();
     p.Grad(ta)[0] = 3.0f;

@@ -75,12 +75,13 @@ TEST(LogStdParam, GaussianPolicyGradientMatchesFiniteDifferences) {
       mean.Backward(theta, grads, View(s), View(d_mean), rows, cache, 1.0f, true, nullptr);
     };
     grad_at(p.values(), p.grads());
-    testing::ExpectGradient(p.values(), p.grads(), [&] { return loss_at(p.values()); }, {},
-                            "stored θ");
+    testing::ExpectGradient(
+        p.values(), p.grads(), [&] { return loss_at(p.values()); }, {}, "stored θ");
     std::vector<float> theta(p.values().begin(), p.values().end()), grads(p.size(), 0.0f);
     for (float& v : theta) v += static_cast<float>(0.1 * rng.Normal());
     grad_at(theta, grads);
-    testing::ExpectGradient(theta, grads, [&] { return loss_at(theta); }, {}, "θ'");
+    testing::ExpectGradient(
+        theta, grads, [&] { return loss_at(theta); }, {}, "θ'");
   }
 }
 

@@ -198,8 +198,8 @@ TEST(MlpFunctional, AtStoredValuesEqualsOrdinaryBitForBit) {
           << "tasks " << tasks << " layer " << l;
     }
     EXPECT_TRUE(testing::BitEqual(grads, stored_grads)) << "tasks " << tasks;
-    EXPECT_TRUE(testing::BitEqual({dx_a.data(), size_t(dx_a.size())},
-                                  {dx_b.data(), size_t(dx_b.size())}));
+    EXPECT_TRUE(
+        testing::BitEqual({dx_a.data(), size_t(dx_a.size())}, {dx_b.data(), size_t(dx_b.size())}));
     // the stored slab is untouched by the functional calls
     EXPECT_TRUE(testing::BitEqual(net.params.grads(), stored_grads));
     EXPECT_TRUE(testing::BitEqual(net.params.values(), stored_values));
@@ -262,8 +262,8 @@ TEST(MlpFunctional, ConcurrentRowRangesAtPerTaskVectors) {
   }
   tbb::parallel_for(0, tasks, [&](int k) {
     net.mlp.ForwardRows(theta[k], 0, View(x), k * rpt, rpt, cache, Exec::kSerial);
-    net.mlp.BackwardRows(theta[k], grads[k], 0, View(x), View(c), k * rpt, rpt, cache, 1.0f,
-                         true, nullptr, Exec::kSerial);
+    net.mlp.BackwardRows(theta[k], grads[k], 0, View(x), View(c), k * rpt, rpt, cache, 1.0f, true,
+                         nullptr, Exec::kSerial);
   });
   for (int k = 0; k < tasks; ++k) {
     testing::ExpectNear({net.mlp.Output(cache, rows).data + k * rpt * 3, rpt, 3},

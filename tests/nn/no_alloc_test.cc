@@ -160,8 +160,10 @@ TEST(NoAlloc, GaussianHeadsAndOptimisersAllocateNothing) {
   std::vector<Rng> task_streams, row_streams;
   for (int k = 0; k < kTasks; ++k) task_streams.emplace_back(73, k);
   for (int64_t r = 0; r < kRows; ++r) row_streams.emplace_back(74, r);
-  RowMatrix obs = testing::RandomMatrix(kRows, kObs, rng), z = testing::RandomMatrix(kRows, kZ, rng);
-  RowMatrix act = testing::RandomMatrix(kRows, kAct, rng), adv = testing::RandomMatrix(kRows, 1, rng);
+  RowMatrix obs = testing::RandomMatrix(kRows, kObs, rng),
+            z = testing::RandomMatrix(kRows, kZ, rng);
+  RowMatrix act = testing::RandomMatrix(kRows, kAct, rng),
+            adv = testing::RandomMatrix(kRows, 1, rng);
   RowMatrix saz(kRows, kObs + kAct + kZ), d_saz(kRows, kObs + kAct + kZ);
   RowMatrix d_q = RowMatrix::Constant(kRows, 1, -1.0f / kRows);
   RowMatrix d_logp = RowMatrix::Constant(kRows, 1, 0.2f / kRows);
@@ -178,31 +180,39 @@ TEST(NoAlloc, GaussianHeadsAndOptimisersAllocateNothing) {
   ac.weight_decay = 1e-4f;
   Adam adamw(actor_params, ac);
   const Phases phases = {
-      {"actor forward + tanh-Gaussian sample", [&] {
+      {"actor forward + tanh-Gaussian sample",
+       [&] {
          actor.Forward(View(obs), kRows, pi_cache);
          head.Sample(actor.Output(pi_cache, kRows), task_streams, head_cache);
        }},
-      {"concat [s|a|z] + q forward", [&] {
+      {"concat [s|a|z] + q forward",
+       [&] {
          ConcatColumns({View(obs), head.Action(head_cache, kRows), View(z)}, View(saz));
          q.Forward(View(saz), kRows, q_cache);
        }},
-      {"q backward + split", [&] {
+      {"q backward + split",
+       [&] {
          q.Backward(View(saz), View(d_q), kRows, q_cache, 1.0f, false, &d_saz_view);
-         SplitColumns(View(d_saz), {MatrixView{nullptr, kRows, kObs}, View(d_act), MatrixView{nullptr, kRows, kZ}});
-         AddSplitColumns(View(d_saz), {MatrixView{nullptr, kRows, kObs}, MatrixView{nullptr, kRows, kAct}, View(d_z)});
+         SplitColumns(View(d_saz), {MatrixView{nullptr, kRows, kObs}, View(d_act),
+                                    MatrixView{nullptr, kRows, kZ}});
+         AddSplitColumns(View(d_saz), {MatrixView{nullptr, kRows, kObs},
+                                       MatrixView{nullptr, kRows, kAct}, View(d_z)});
        }},
-      {"tanh-Gaussian backward + actor backward", [&] {
+      {"tanh-Gaussian backward + actor backward",
+       [&] {
          head.Backward(actor.Output(pi_cache, kRows), View(d_act), View(d_logp), {1e-3f, 1e-3f},
                        head_cache, View(d_pi));
          actor_params.ZeroGrad();
          actor.Backward(View(obs), View(d_pi), kRows, pi_cache, 1.0f, true, nullptr);
        }},
-      {"clip + adamw + warm-up", [&] {
+      {"clip + adamw + warm-up",
+       [&] {
          ClipGradNorm(1.0f, actor_params);
          adamw.SetLearningRate(0, LinearWarmupLr(3e-4f, adamw.step(0), 100));
          adamw.Step(actor_params);
        }},
-      {"gaussian sample + log-prob at θ'", [&] {
+      {"gaussian sample + log-prob at θ'",
+       [&] {
          mean.Forward(theta, View(obs), kRows, mean_cache);
          const DiagGaussian g{mean.Output(mean_cache, kRows), log_std.Values(theta)};
          SampleStandardNormal(row_streams, View(eps));
@@ -210,17 +220,20 @@ TEST(NoAlloc, GaussianHeadsAndOptimisersAllocateNothing) {
          GaussianLogProb(g, View(act), View(logp));
          GaussianEntropy(g.log_std, View(ent));
        }},
-      {"gaussian backward into θ' gradients", [&] {
+      {"gaussian backward into θ' gradients",
+       [&] {
          const DiagGaussian g{mean.Output(mean_cache, kRows), log_std.Values(theta)};
          d_mean.setZero();
-         GaussianLogProbBackward(g, View(act), View(adv), {View(d_mean), log_std.Grads(theta_grads)},
-                                 MatrixView{});
+         GaussianLogProbBackward(g, View(act), View(adv),
+                                 {View(d_mean), log_std.Grads(theta_grads)}, MatrixView{});
          GaussianEntropyBackward(g.log_std, View(adv), log_std.Grads(theta_grads));
-         GaussianSampleBackward(g, View(eps), View(act), {View(d_mean), log_std.Grads(theta_grads)});
+         GaussianSampleBackward(g, View(eps), View(act),
+                                {View(d_mean), log_std.Grads(theta_grads)});
          mean.Backward(theta, theta_grads, View(obs), View(d_mean), kRows, mean_cache, 1.0f, true,
                        nullptr);
        }},
-      {"kl + backward", [&] {
+      {"kl + backward",
+       [&] {
          const DiagGaussian g{mean.Output(mean_cache, kRows), log_std.Values(theta)};
          const DiagGaussian old{View(old_mean), View(old_ls)};
          GaussianKl(old, g, View(kl));

@@ -62,7 +62,8 @@ TEST(TanhGaussian, SaturatedModeHasAFiniteExactLogProb) {
   double want = 0;
   for (int j = 0; j < 2; ++j) {
     const double u = out(0, j), l = out(0, 2 + j);
-    const double log_det = std::log(4.0) - 2 * std::abs(u) - 2 * std::log1p(std::exp(-2 * std::abs(u)));
+    const double log_det =
+        std::log(4.0) - 2 * std::abs(u) - 2 * std::log1p(std::exp(-2 * std::abs(u)));
     want += -l - 0.5 * std::log(2 * std::numbers::pi) - log_det;
   }
   EXPECT_NEAR(cache.log_prob(0, 0), want, 1e-5 * std::abs(want));
@@ -78,7 +79,7 @@ TEST(TanhGaussian, BackwardMatchesFiniteDifferences) {
   TanhGaussian head(d, bounds);
   Rng rng(93);
   RowMatrix out = RandomMatrix(rows, 2 * d, rng, 0.6);
-  out(1, d) = 0.9f;   // above max
+  out(1, d) = 0.9f;       // above max
   out(4, d + 2) = -3.0f;  // below min
   RowMatrix d_action = RandomMatrix(rows, d, rng), d_log_prob = RandomMatrix(rows, 1, rng);
   const TanhGaussianRegularizer reg{0.3f, 0.2f};
@@ -145,10 +146,12 @@ TEST(TanhGaussian, SacActorLossGradientThroughTheNetworks) {
   };
   loss();
   RowMatrix d_q = RowMatrix::Constant(rows, 1, -1.0f / rows);
-  RowMatrix d_logp = RowMatrix::Constant(rows, 1, alpha / rows), d_act(rows, da), d_out(rows, 2 * da);
+  RowMatrix d_logp = RowMatrix::Constant(rows, 1, alpha / rows), d_act(rows, da),
+            d_out(rows, 2 * da);
   MatrixView d_act_view = View(d_act);
   critic.Backward(View(d_q), ConstMatrixView{}, rows, false, q_cache, &d_act_view);
-  head.Backward(actor.Output(pi_cache, rows), View(d_act), View(d_logp), {}, head_cache, View(d_out));
+  head.Backward(actor.Output(pi_cache, rows), View(d_act), View(d_logp), {}, head_cache,
+                View(d_out));
   actor.Backward(View(obs), View(d_out), rows, pi_cache, 1.0f, true, nullptr);
   for (float g : critic.params().grads()) ASSERT_EQ(g, 0.0f);
   testing::ExpectGradient(actor_params.values(), actor_params.grads(), loss, {}, "actor");
