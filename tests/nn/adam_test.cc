@@ -73,6 +73,10 @@ TEST(Adam, RejectsBadConfig) {
   AdamConfig cfg;
   cfg.beta1 = 1.0f;
   EXPECT_THROW({ Adam adam(f.p, cfg); }, Error);
+}
+
+TEST(AdamW, RejectsNegativeDecay) {
+  Fixture f;
   AdamConfig decay;
   decay.weight_decay = -1e-4f;
   EXPECT_THROW({ Adam adam(f.p, decay); }, Error);
