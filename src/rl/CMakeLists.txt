@@ -11,6 +11,7 @@ add_library(apb_rl STATIC
   sim_state_file.cc
   off_policy_loop.cc
   off_policy_loop_checkpoint.cc
+  on_policy_loop.cc
   policy_file.cc
   adaptation.cc
   collect.cc
@@ -19,5 +20,6 @@ add_library(apb_rl STATIC
   algos/td3.cc
   algos/td3_learner.cc
   algos/sac.cc
+  algos/vpg.cc
 )
 target_link_libraries(apb_rl PUBLIC apb_common apb_nn apb_sim apb_storage TBB::tbb)

@@ -52,6 +52,23 @@ void SavePolicy(const std::string& path, const nn::ApbPolicy& policy, const Poli
   });
 }
 
+void SaveLearnerPolicy(const std::string& path, const nn::ParamSet& actor,
+                       const LearnerPolicyInfo& info) {
+  const storage::CheckpointEntry entries[] = {
+      {"actor", &const_cast<nn::ParamSet&>(actor), nullptr}};  // only read
+  WriteAtomically(path, [&](const std::string& tmp) {
+    storage::SaveCheckpoint(tmp, entries);
+    h5::File f = h5::File::OpenReadWrite(tmp);
+    f.WriteAttribute("/", "policy_kind", info.kind);
+    f.WriteAttribute("/", "policy_num_tasks", static_cast<int64_t>(info.num_tasks));
+    f.WriteAttribute("/", "policy_obs_dim", info.obs_dim);
+    f.WriteAttribute("/", "policy_act_dim", info.act_dim);
+    f.WriteAttribute("/", "policy_hidden", Join(info.hidden));
+    f.WriteAttribute("/", "task_family", info.family);
+    f.WriteAttribute("/", "task_params", Join(info.params));
+  });
+}
+
 LoadedPolicy LoadPolicy(const std::string& path) {
   LoadedPolicy out;
   {
@@ -59,7 +76,7 @@ LoadedPolicy LoadPolicy(const std::string& path) {
     // other learners' policy files (apb sac) name their kind
     if (H5Aexists(f.id(), "policy_kind") > 0) {
       f.Fail("/", "a '" + f.ReadStringAttribute("/", "policy_kind") +
-                      "' policy (written by apb sac), not an APB/TD3 actor");
+                      "' policy, not an APB/TD3 actor");
     }
     nn::ApbPolicyConfig& c = out.info.config;
     c.num_tasks = static_cast<int>(f.ReadIntAttribute("/", "policy_num_tasks"));

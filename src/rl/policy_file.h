@@ -19,6 +19,19 @@ struct PolicyInfo {
 
 void SavePolicy(const std::string& path, const nn::ApbPolicy& policy, const PolicyInfo& info);
 
+// The policy file of another learner (apb sac, VPG): its actor's parameters as entry "actor",
+// its kind ("policy_kind", which LoadPolicy refuses by name) and what it was trained on.
+struct LearnerPolicyInfo {
+  std::string kind;  // e.g. "sac-tanh-gaussian"
+  int num_tasks = 1;
+  int64_t obs_dim = 0, act_dim = 0;
+  std::vector<int64_t> hidden;
+  std::string family;
+  std::vector<double> params;  // the task parameter of each of its num_tasks tasks
+};
+void SaveLearnerPolicy(const std::string& path, const nn::ParamSet& actor,
+                       const LearnerPolicyInfo& info);
+
 struct LoadedPolicy {
   PolicyInfo info;
   std::unique_ptr<nn::ApbPolicy> policy;

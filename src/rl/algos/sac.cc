@@ -5,10 +5,9 @@
 #include <cmath>
 #include <cstdio>
 
-#include "common/atomic_file.h"
 #include "common/error.h"
 #include "rl/checkpoint_io.h"
-#include "storage/hdf5.h"
+#include "rl/policy_file.h"
 #include "storage/param_checkpoint.h"
 
 namespace apb::rl {
@@ -318,28 +317,11 @@ void SacLearner::Load(const h5::File& f, const std::string& g) {
   num_updates_ = updates;
 }
 
-// A SAC policy file: the actor's parameters (entry "actor") and what rebuilds it.
 void SacLearner::SavePolicy(const std::string& path, const std::string& family,
                             const std::vector<double>& params) const {
-  const storage::CheckpointEntry entries[] = {{"actor", &nets_->actor_params, nullptr}};
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
-    storage::WriteCheckpointEntries(f, entries);
-    std::string hidden, task_params;
-    for (int64_t h : config_.hidden) hidden += (hidden.empty() ? "" : ",") + std::to_string(h);
-    char p[32];
-    for (double x : params) {
-      std::snprintf(p, sizeof p, "%.17g", x);
-      task_params += (task_params.empty() ? "" : ",") + std::string(p);
-    }
-    f.WriteAttribute("/", "policy_kind", std::string("sac-tanh-gaussian"));
-    f.WriteAttribute("/", "policy_num_tasks", static_cast<int64_t>(dims_.num_learners));
-    f.WriteAttribute("/", "policy_obs_dim", static_cast<int64_t>(dims_.obs_dim));
-    f.WriteAttribute("/", "policy_act_dim", static_cast<int64_t>(dims_.act_dim));
-    f.WriteAttribute("/", "policy_hidden", hidden);
-    f.WriteAttribute("/", "task_family", family);
-    f.WriteAttribute("/", "task_params", task_params);
-  });
+  SaveLearnerPolicy(path, nets_->actor_params,
+                    {"sac-tanh-gaussian", dims_.num_learners, dims_.obs_dim, dims_.act_dim,
+                     config_.hidden, family, params});
 }
 
 std::unique_ptr<OffPolicyLoop> MakeSacLoop(const SacRunConfig& config) {

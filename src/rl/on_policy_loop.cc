@@ -1,0 +1,262 @@
+#include "rl/on_policy_loop.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+
+#include <oneapi/tbb/global_control.h>
+
+#include "common/atomic_file.h"
+#include "common/error.h"
+#include "common/rate_window.h"
+#include "rl/checkpoint_io.h"
+#include "rl/sim_state_file.h"
+#include "sim/model.h"
+
+namespace apb::rl {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr uint64_t kActionStream = 0x0b01'0000;
+constexpr uint64_t kTaskStream = 0x7a5c'0001;
+constexpr uint64_t kEvalSeedSalt = 0x5eed'e7a1'0000'0002ULL;
+constexpr const char* kFormat = "apb-on-policy-checkpoint";
+constexpr int64_t kFormatVersion = 1;
+
+std::span<float> Flat(nn::RowMatrix& m) { return {m.data(), static_cast<size_t>(m.size())}; }
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+}  // namespace
+
+void OnPolicyConfig::Validate() const { ValidateFields(*this, "on-policy run"); }
+
+LearnerDims LearnerDimsFor(const OnPolicyConfig& config) {
+  config.Validate();
+  const sim::TaskFamily& family = sim::GetFamily(config.family);
+  const sim::ModelPtr model = sim::LoadBundledModel(family.ModelName());
+  return {static_cast<int>(config.params.size()), family.ObsDim(*model), model->nu, config.seed};
+}
+
+OnPolicyLoop::OnPolicyLoop(const OnPolicyConfig& config, std::unique_ptr<OnPolicyLearner> learner)
+    : config_(config), learner_(std::move(learner)), task_rng_(config.seed, kTaskStream) {
+  config_.Validate();
+  APB_CHECK(learner_ != nullptr);
+  task_params_ = config_.params;
+  std::vector<double> env_params;
+  for (double p : task_params_) env_params.insert(env_params.end(), config_.envs_per_learner, p);
+  const sim::SimOptions options{.never_terminate = config_.never_terminate};
+  sim_ = std::make_unique<sim::BatchSim>(sim::BatchSimConfig{.family = config_.family,
+                                                             .params = env_params,
+                                                             .seed = config_.seed,
+                                                             .num_threads = config_.num_threads,
+                                                             .options = options});
+  evaluator_ = std::make_unique<Evaluator>(
+      config_.family, config_.params, EvalProtocol{.episodes = config_.eval_episodes},
+      config_.seed ^ kEvalSeedSalt, config_.num_threads, options);
+  const int n = sim_->num_envs();
+  rollout_ = std::make_unique<RolloutStore>(n, config_.rollout_steps, sim_->obs_dim(),
+                                            sim_->act_dim());
+  for (int e = 0; e < n; ++e) action_rng_.emplace_back(config_.seed, kActionStream + e);
+  obs_.setZero(n, sim_->obs_dim());
+  next_obs_.setZero(n, sim_->obs_dim());
+  actions_.setZero(n, sim_->act_dim());
+  log_prob_.assign(n, 0.0f);
+}
+
+OnPolicyLoop::~OnPolicyLoop() = default;
+
+// Every learner gets a fresh task from the family's training distribution; its environments
+// start new episodes of it.
+void OnPolicyLoop::ResampleTasks() {
+  const sim::TaskFamily& family = sim::GetFamily(config_.family);
+  task_params_ = family.SampleTrainParams(static_cast<int>(task_params_.size()), task_rng_);
+  std::vector<double> env_params;
+  for (double p : task_params_) env_params.insert(env_params.end(), config_.envs_per_learner, p);
+  sim_->SetParams(env_params);
+}
+
+void OnPolicyLoop::CollectRollout() {
+  sim::BatchSim& sim = *sim_;
+  const int n = sim.num_envs(), ds = sim.obs_dim(), da = sim.act_dim();
+  rollout_->Clear();
+  const int64_t steps = std::min(config_.rollout_steps, config_.steps - step_);
+  for (int64_t t = 0; t < steps; ++t) {
+    std::copy(sim.obs().begin(), sim.obs().end(), obs_.data());
+    learner_->Sample(nn::View(obs_), action_rng_, nn::View(actions_), log_prob_);
+    const auto sim_start = Clock::now();
+    sim.Step(Flat(actions_), n, da);
+    sim_seconds_ += Seconds(sim_start);
+    for (int e = 0; e < n; ++e) {
+      const bool ended = sim.terminated()[e] || sim.truncated()[e];
+      const float* src = (ended ? sim.final_obs() : sim.obs()).data() + static_cast<size_t>(e) * ds;
+      std::copy(src, src + ds, next_obs_.data() + static_cast<size_t>(e) * ds);
+    }
+    rollout_->Add({n, ds, da, Flat(obs_), Flat(actions_), sim.rewards(), Flat(next_obs_),
+                   sim.terminated(), sim.truncated()},
+                  log_prob_);
+  }
+  step_ += steps;
+}
+
+void OnPolicyLoop::Iterate() {
+  if (config_.resample_tasks && iterations_ > 0) {
+    ResampleTasks();  // SetParams restarts every episode
+  } else if (config_.reset_each_iteration) {
+    sim_->Reset();
+  }
+  CollectRollout();
+  last_loss_ = learner_->Update(*rollout_);
+  ++iterations_;
+}
+
+EvalPoint OnPolicyLoop::Evaluate() { return evaluator_->Run(*learner_, step_); }
+
+void OnPolicyLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
+                       const std::function<void(const EvalPoint&)>& on_eval,
+                       double progress_seconds) {
+  std::optional<tbb::global_control> thread_limit;
+  if (config_.num_threads > 0)
+    thread_limit.emplace(tbb::global_control::max_allowed_parallelism, config_.num_threads);
+  const auto t0 = Clock::now();
+  auto last_report = t0;
+  const int64_t step0 = step_;
+  RateWindow rates(60.0);
+  rates.Add(0.0, {static_cast<double>(step_), static_cast<double>(iterations_)});
+  auto report = [&] {
+    const double secs = Seconds(t0);
+    const std::vector<double> r =
+        rates.Add(secs, {static_cast<double>(step_), static_cast<double>(iterations_)});
+    const RunProgress p{step_, config_.steps, secs, r[0], r[0] * sim_->num_envs(),
+                        r[1] * static_cast<double>(task_params_.size()), last_loss_,
+                        curve_.empty() ? nullptr : &curve_.back()};
+    if (on_progress) on_progress(p);
+  };
+  auto evaluate = [&] {
+    const auto eval_start = Clock::now();
+    curve_.push_back(Evaluate());
+    eval_seconds_ += Seconds(eval_start);
+    if (on_eval) on_eval(curve_.back());
+  };
+  if (step_ == 0) evaluate();
+  while (step_ < config_.steps) {
+    const int64_t before = step_;
+    Iterate();
+    // evaluations and checkpoints fall on the first iteration boundary at or past each multiple
+    if (step_ / config_.eval_every > before / config_.eval_every || step_ == config_.steps)
+      evaluate();
+    if (checkpoint_every_ > 0 && step_ / checkpoint_every_ > before / checkpoint_every_ &&
+        checkpoint_hook_)
+      checkpoint_hook_();
+    if (Seconds(last_report) >= progress_seconds) {
+      last_report = Clock::now();
+      report();
+    }
+  }
+  if (checkpoint_every_ > 0 && step_ > step0 && step_ % checkpoint_every_ != 0 && checkpoint_hook_)
+    checkpoint_hook_();
+  report();
+}
+
+void OnPolicyLoop::SavePolicy(const std::string& path) const {
+  learner_->SavePolicy(path, config_.family, config_.params);
+}
+
+std::string OnPolicyLoop::TimingSummary() const {
+  char line[512];
+  std::snprintf(line, sizeof line,
+                "simulation %.2f s, learning %.2f s (%s), evaluation %.2f s, %lld iterations",
+                sim_seconds_, learner_->LearningSeconds(), learner_->LearningStages().c_str(),
+                eval_seconds_, static_cast<long long>(iterations_));
+  return line;
+}
+
+// ---- checkpoints ----
+// Layout (format "apb-on-policy-checkpoint"; attributes run, identity, code_version):
+//   loop/{step,iterations,last_loss} (1); loop/task_params (num_learners); loop/task_rng (4);
+//   loop/action_rng (num_envs x 4); loop/curve_steps (m), loop/curve_returns (m x num_learners)
+//   sim/..., eval/..., learner/...
+// Checkpoints fall between iterations, so the rollout store holds nothing to keep.
+
+void OnPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
+  WriteAtomically(path, [&](const std::string& tmp) {
+    h5::File f = h5::File::Create(tmp);
+    f.WriteAttribute("/", "format", std::string(kFormat));
+    f.WriteAttribute("/", "format_version", kFormatVersion);
+    f.WriteAttribute("/", "run", run.description);
+    f.WriteAttribute("/", "identity", run.identity);
+    f.WriteAttribute("/", "code_version", std::string(APB_VERSION));
+    WriteVector(f, "loop/step", std::vector<int64_t>{step_});
+    WriteVector(f, "loop/iterations", std::vector<int64_t>{iterations_});
+    WriteVector(f, "loop/last_loss", std::vector<double>{last_loss_});
+    WriteVector(f, "loop/task_params", task_params_);
+    WriteVector(f, "loop/task_rng", PackStates(std::span<const Rng>(&task_rng_, 1)));
+    WriteVector(f, "loop/action_rng", PackStates(action_rng_), {action_rng_.size(), 4});
+    std::vector<int64_t> curve_steps;
+    std::vector<double> curve_returns;
+    for (const EvalPoint& p : curve_) {
+      curve_steps.push_back(p.step);
+      curve_returns.insert(curve_returns.end(), p.returns.begin(), p.returns.end());
+    }
+    WriteVector(f, "loop/curve_steps", curve_steps);
+    WriteVector(f, "loop/curve_returns", curve_returns, {curve_.size(), task_params_.size()});
+    WriteSimState(f, "sim", sim_->SaveState());
+    evaluator_->Save(f, "eval");
+    learner_->Save(f, "learner");
+  });
+}
+
+void OnPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription& run) {
+  if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
+  const h5::File f = h5::File::OpenReadOnly(path);
+  if (f.ReadStringAttribute("/", "format") != kFormat)
+    f.Fail("/", "not an on-policy run checkpoint");
+  if (f.ReadIntAttribute("/", "format_version") != kFormatVersion)
+    f.Fail("/", "format_version differs from this build's " + std::to_string(kFormatVersion));
+  if (f.ReadStringAttribute("/", "identity") != run.identity)
+    f.Fail("/", "written by a different run configuration");
+  const hsize_t k = task_params_.size(), n = action_rng_.size();
+  const int64_t step = ReadVector<int64_t>(f, "loop/step", {1})[0];
+  const int64_t iterations = ReadVector<int64_t>(f, "loop/iterations", {1})[0];
+  if (step < 0 || iterations < 0) f.Fail("loop/step", "negative counters (corrupt data)");
+  if (step > config_.steps) {
+    f.Fail("loop/step", "the checkpoint is at step " + std::to_string(step) +
+                            ", past this run's budget of " + std::to_string(config_.steps));
+  }
+  const double last_loss = ReadVector<double>(f, "loop/last_loss", {1})[0];
+  auto task_params = ReadVector<double>(f, "loop/task_params", {k});
+  const auto task_rng = ReadVector<uint64_t>(f, "loop/task_rng", {4});
+  const auto action_rng = ReadVector<uint64_t>(f, "loop/action_rng", {n, 4});
+  const h5::Shape curve_shape = f.DatasetShape("loop/curve_steps");
+  if (curve_shape.size() != 1) f.Fail("loop/curve_steps", "not a vector");
+  const hsize_t m = curve_shape[0];
+  const auto curve_steps = ReadVector<int64_t>(f, "loop/curve_steps", {m});
+  const auto curve_returns = ReadVector<double>(f, "loop/curve_returns", {m, k});
+  std::vector<EvalPoint> curve(m);
+  for (hsize_t i = 0; i < m; ++i) {
+    curve[i].step = curve_steps[i];
+    curve[i].returns.assign(curve_returns.begin() + i * k, curve_returns.begin() + (i + 1) * k);
+  }
+  const sim::BatchSimState sim_state = ReadSimState(f, "sim", *sim_);
+  learner_->Load(f, "learner");
+  evaluator_->Load(f, "eval");
+  if (task_params != task_params_) {  // the resampled tasks' models, before the raw state
+    std::vector<double> env_params;
+    for (double p : task_params) env_params.insert(env_params.end(), config_.envs_per_learner, p);
+    sim_->SetParams(env_params);
+  }
+  sim_->RestoreState(sim_state);
+  UnpackStates(task_rng, std::span<Rng>(&task_rng_, 1));
+  UnpackStates(action_rng, action_rng_);
+  task_params_ = std::move(task_params);
+  step_ = step;
+  iterations_ = iterations;
+  last_loss_ = last_loss;
+  curve_ = std::move(curve);
+}
+
+}  // namespace apb::rl
