@@ -8,6 +8,7 @@ add_library(apb_rl STATIC
   evaluation.cc
   returns.cc
   rollout_store.cc
+  trajectory_buffer.cc
   sim_state_file.cc
   off_policy_loop.cc
   off_policy_loop_checkpoint.cc

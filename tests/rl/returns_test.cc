@@ -8,6 +8,7 @@
 #include "common/expect_error.h"
 #include "common/rng.h"
 #include "rl/rollout_store.h"
+#include "rl/trajectory_buffer.h"
 
 namespace apb::rl {
 namespace {
@@ -115,6 +116,36 @@ TEST(RolloutStoreTest, HoldsStepsAndFindsTheirEpisodes) {
   store.Clear();
   testing::ExpectErrorMentions([&] { store.Add({1, 1, 1, one, one, one, one, none, none}, lp); },
                                "a step of 1 environments");
+}
+
+// Whole episodes into a ring: incomplete and too-long ones are skipped, the oldest is
+// overwritten, and an episode reads back exactly.
+TEST(TrajectoryBufferTest, KeepsRecentWholeEpisodes) {
+  RolloutStore store(2, 6, 1, 1);
+  // env 0: episodes of 2, 3 steps, then one cut off; env 1: one of 6 steps (too long for 4)
+  const uint8_t term[6][2] = {{0, 0}, {1, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}};
+  const uint8_t trunc[6][2] = {{0, 0}, {0, 0}, {0, 0}, {0, 0}, {1, 0}, {0, 1}};
+  for (int t = 0; t < 6; ++t) {
+    const float obs[2] = {float(t), float(10 + t)}, act[2] = {0, 0}, rew[2] = {float(t), 1};
+    const float lp[2] = {0, 0};
+    store.Add({2, 1, 1, obs, act, rew, obs, term[t], trunc[t]}, lp);
+  }
+  TrajectoryBuffer buf(2, 4, 1, 1);
+  EXPECT_EQ(buf.AddEpisodes(store), 2);  // env 0's two complete episodes
+  ASSERT_EQ(buf.size(), 2);
+  const int64_t first = buf.Slot(0), second = buf.Slot(1);
+  EXPECT_EQ(buf.length(first), 2);
+  EXPECT_TRUE(buf.terminated(first));
+  EXPECT_EQ(buf.length(second), 3);
+  EXPECT_FALSE(buf.terminated(second));
+  EXPECT_EQ(std::vector<float>(buf.reward(second).begin(), buf.reward(second).end()),
+            (std::vector<float>{2, 3, 4}));
+  EXPECT_EQ(buf.AddEpisodes(store), 2);  // the ring wraps: the oldest two are replaced
+  EXPECT_EQ(buf.total_added(), 4);
+  EXPECT_EQ(buf.length(buf.Slot(0)), 2);
+  Rng rng(3);
+  for (int64_t s : buf.SampleSlots(20, rng)) EXPECT_TRUE(s == 0 || s == 1);
+  testing::ExpectErrorMentions([&] { buf.Slot(2); }, "out of range");
 }
 
 }  // namespace
