@@ -41,6 +41,18 @@ class Adam {
   // Zeroes one group's moments and step count (the adapter reset of apb.md §4).
   void ResetGroup(int group);
 
+  // Gives `group` one step count per task: task k owns the slab ranges task_ranges[k], each
+  // [offset, offset + size) (a stacked per-task group: the k-th block of every tensor;
+  // rl/task_slices.h computes them). Every task steps when the group steps; ResetTask restarts
+  // one task's moments and count, so a task reset while the other tasks train steps exactly
+  // like a fresh optimiser (several lockstep learners, each with its own adapter resets).
+  using Range = std::pair<int64_t, int64_t>;
+  void SetTaskRanges(int group, std::vector<std::vector<Range>> task_ranges);
+  void ResetTask(int group, int task);
+  // (num_tasks) step counts of a group with task ranges; empty for other groups.
+  std::span<const int64_t> task_steps(int group) const { return task_steps_.at(group); }
+  void set_task_steps(int group, std::span<const int64_t> steps);
+
   const AdamConfig& config() const { return config_; }
   std::span<float> m() { return {m_.data(), m_.size()}; }  // (slab size) first moments
   std::span<float> v() { return {v_.data(), v_.size()}; }  // (slab size) second moments
@@ -57,6 +69,8 @@ class Adam {
   std::vector<float> decay_;     // (num_groups)
   std::vector<int64_t> steps_;   // (num_groups)
   std::vector<std::pair<int64_t, int64_t>> ranges_;  // (num_groups) slab range of each group
+  std::vector<std::vector<std::vector<Range>>> task_ranges_;  // (num_groups) per task, or empty
+  std::vector<std::vector<int64_t>> task_steps_;              // (num_groups) per task, or empty
 };
 
 }  // namespace apb::nn

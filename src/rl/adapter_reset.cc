@@ -25,11 +25,22 @@ void ResetTaskGroup(const ResetConfig& config, int task, Rng& rng, nn::ApbPolicy
   }
   if (num_tasks == 1) {
     adam->ResetGroup(group);
-    return;
+  } else if (adam->task_steps(group).empty()) {
+    throw Error("reset: group '" + config.group + "' of " + std::to_string(num_tasks) +
+                " tasks has no per-task Adam step counts (UsePerTaskAdamSteps)");
+  } else {
+    adam->ResetTask(group, task);  // the task's moments and its own step count
   }
-  for (const SliceRange& s : TaskSlices(policy->params(), group, num_tasks, task)) {
-    std::fill_n(adam->m().begin() + s.offset, s.size, 0.0f);
-    std::fill_n(adam->v().begin() + s.offset, s.size, 0.0f);
+}
+
+void UsePerTaskAdamSteps(const nn::ParamSet& params, int num_tasks, nn::Adam* adam) {
+  for (int g = 0; g < static_cast<int>(params.groups().size()); ++g) {
+    if (num_tasks == 1 || !GroupIsPerTask(params, g, num_tasks)) continue;
+    std::vector<std::vector<nn::Adam::Range>> ranges(num_tasks);
+    for (int k = 0; k < num_tasks; ++k)
+      for (const SliceRange& s : TaskSlices(params, g, num_tasks, k))
+        ranges[k].emplace_back(s.offset, s.offset + s.size);
+    adam->SetTaskRanges(g, std::move(ranges));
   }
 }
 

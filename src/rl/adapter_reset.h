@@ -25,10 +25,14 @@ void VisitFields(ResetConfig& c, V& v) {
   v.Field("init_scale", c.init_scale, {.lo = 0, .hi = 100});
 }
 
-// Re-initialises task `task`'s part of the group and zeroes its first and second Adam moments.
-// With one task the group's Adam step count restarts too (a fresh optimiser); with several
-// tasks the shared count is kept, since the other tasks keep training.
+// Re-initialises task `task`'s part of the group, zeroes its first and second Adam moments and
+// restarts its Adam step count: a fresh optimiser for that task (with several tasks the Adam
+// must hold per-task counts for the group, nn::Adam::SetTaskRanges, as rl::Td3 sets them).
 void ResetTaskGroup(const ResetConfig& config, int task, Rng& rng, nn::ApbPolicy* policy,
                     nn::Adam* adam);
+
+// Gives every task its own Adam step count in each group of `params` stacked over num_tasks
+// (> 1), so that ResetTaskGroup can restart one task's optimiser.
+void UsePerTaskAdamSteps(const nn::ParamSet& params, int num_tasks, nn::Adam* adam);
 
 }  // namespace apb::rl

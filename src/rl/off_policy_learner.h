@@ -44,8 +44,11 @@ class OffPolicyLearner : public EvalPolicy {
   virtual double Update(const MultiTaskReplay& replay) = 0;
 
   // Learner k's training episode number `episodes` (1-based) has just ended; `rng` is its
-  // exploration stream (periodic resets, new perturbations).
+  // exploration stream (periodic resets).
   virtual void OnEpisodeEnd(int learner, int64_t episodes, Rng& rng) {}
+  // Learner k's next episode starts, after the updates of the step that ended the last one
+  // (a block's updates included): what it acts with is drawn now (a new perturbation).
+  virtual void OnEpisodeStart(int learner, Rng& rng) {}
 
   // Checkpoint state: networks, optimisers, random streams, counters, below `group`.
   virtual void Save(h5::File& f, const std::string& group) const = 0;

@@ -105,8 +105,9 @@ void OffPolicyLoop::StepOnce() {
   }
   const bool learning = step_ > config_.start_steps;
   if (learning && config_.block_episodes == 0) UpdateOnce();
+  auto ended = [&](int k) { return sim_->terminated()[k] || sim_->truncated()[k]; };
   for (int k = 0; k < n; ++k) {
-    if (!(sim_->terminated()[k] || sim_->truncated()[k])) continue;
+    if (!ended(k)) continue;
     ++episodes_[k];
     learner_->OnEpisodeEnd(k, episodes_[k], explore_rng_[k]);
   }
@@ -121,6 +122,9 @@ void OffPolicyLoop::StepOnce() {
       block_start_ = episodes_;
     }
   }
+  // the next episodes act with what this step's updates left
+  for (int k = 0; k < n; ++k)
+    if (ended(k)) learner_->OnEpisodeStart(k, explore_rng_[k]);
 }
 
 void OffPolicyLoop::UpdateOnce() {

@@ -35,9 +35,15 @@ void ReadTensor(const h5::File& file, const std::string& name, const nn::TensorI
   staged.push_back({dst, std::move(data)});
 }
 
+// An Adam's step counts of one entry, read and checked before anything is applied.
+struct StagedSteps {
+  std::vector<std::pair<int, int64_t>> group;              // (group, count)
+  std::vector<std::pair<int, std::vector<int64_t>>> task;  // (group, per-task counts)
+};
+
 void StageEntry(const h5::File& file, const CheckpointEntry& e,
                 const std::vector<std::string>& groups, std::vector<Staged>& staged,
-                std::vector<std::pair<int, int64_t>>& steps) {
+                StagedSteps& steps) {
   const nn::ParamSet& p = *e.params;
   for (const nn::TensorInfo& t : p.tensors()) {
     if (!Selected(groups, p.groups()[t.group].name)) continue;
@@ -56,7 +62,15 @@ void StageEntry(const h5::File& file, const CheckpointEntry& e,
     int64_t step = 0;
     file.Read<int64_t>(name, {1}, std::span<int64_t>(&step, 1));
     if (step < 0) file.Fail(name, "negative Adam step count (corrupt data)");
-    steps.emplace_back(static_cast<int>(g), step);
+    steps.group.emplace_back(static_cast<int>(g), step);
+    const size_t tasks = e.adam->task_steps(static_cast<int>(g)).size();
+    if (tasks == 0) continue;
+    const std::string task_name = e.name + "/adam/task_steps/" + p.groups()[g].name;
+    std::vector<int64_t> counts(tasks);
+    file.Read<int64_t>(task_name, {tasks}, std::span<int64_t>(counts));
+    for (int64_t c : counts)
+      if (c < 0) file.Fail(task_name, "negative Adam step count (corrupt data)");
+    steps.task.emplace_back(static_cast<int>(g), std::move(counts));
   }
 }
 
@@ -80,6 +94,11 @@ void WriteCheckpointEntries(h5::File& file, std::span<const CheckpointEntry> ent
       const int64_t step = e.adam->step(static_cast<int>(g));
       file.Write<int64_t>(e.name + "/adam/step/" + p.groups()[g].name,
                           std::span<const int64_t>(&step, 1), {1});
+      const std::span<const int64_t> task_steps = e.adam->task_steps(static_cast<int>(g));
+      if (!task_steps.empty()) {
+        file.Write<int64_t>(e.name + "/adam/task_steps/" + p.groups()[g].name, task_steps,
+                            {task_steps.size()});
+      }
     }
   }
 }
@@ -87,15 +106,17 @@ void WriteCheckpointEntries(h5::File& file, std::span<const CheckpointEntry> ent
 void ReadCheckpointEntries(const h5::File& file, std::span<const CheckpointEntry> entries,
                            const std::vector<std::string>& groups) {
   std::vector<Staged> staged;
-  std::vector<std::vector<std::pair<int, int64_t>>> steps(entries.size());
+  std::vector<StagedSteps> steps(entries.size());
   for (size_t i = 0; i < entries.size(); ++i) {
     if (entries[i].params == nullptr) throw Error("checkpoint: entry '" + entries[i].name + "' has no params");
     StageEntry(file, entries[i], groups, staged, steps[i]);
   }
   // everything read and checked: apply
   for (const Staged& s : staged) std::memcpy(s.dst, s.data.data(), s.data.size() * sizeof(float));
-  for (size_t i = 0; i < entries.size(); ++i)
-    for (const auto& [g, step] : steps[i]) entries[i].adam->set_step(g, step);
+  for (size_t i = 0; i < entries.size(); ++i) {
+    for (const auto& [g, step] : steps[i].group) entries[i].adam->set_step(g, step);
+    for (const auto& [g, counts] : steps[i].task) entries[i].adam->set_task_steps(g, counts);
+  }
 }
 
 void SaveCheckpoint(const std::string& path, std::span<const CheckpointEntry> entries) {

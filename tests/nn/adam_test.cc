@@ -161,5 +161,61 @@ TEST(AdamW, ZeroDecayIsAdamBitForBitAndFrozenGroupsDoNotDecay) {
   EXPECT_EQ(f.p.Value(f.wb)[0], 3.0f);
 }
 
+// A group shared out to three tasks, each with its own step count: a task reset mid-run
+// then steps exactly like a fresh one-task optimiser, and the other tasks do not notice.
+TEST(Adam, PerTaskStepCountsMakeAResetTaskAFreshOptimiser) {
+  auto make = [](ParamSet& p, int tasks) {
+    const int g = p.AddGroup("adapters");
+    p.AddTensor("w", {tasks, 2}, g);
+    p.AddTensor("b", {tasks}, g);
+    p.Allocate();
+    return g;
+  };
+  ParamSet three;
+  const int g = make(three, 3);
+  Adam adam(three, AdamConfig{0.05f});
+  // task k owns w[k, 0:2] and b[k]
+  std::vector<std::vector<Adam::Range>> ranges;
+  for (int64_t k = 0; k < 3; ++k) ranges.push_back({{2 * k, 2 * k + 2}, {6 + k, 6 + k + 1}});
+  adam.SetTaskRanges(g, ranges);
+  ParamSet one;
+  make(one, 1);
+  Adam fresh(one, AdamConfig{0.05f});
+  ParamSet untouched;  // three tasks, never reset
+  make(untouched, 3);
+  Adam plain(untouched, AdamConfig{0.05f});
+  plain.SetTaskRanges(g, ranges);
+  auto grads = [](ParamSet& p, int step) {
+    for (size_t i = 0; i < p.grads().size(); ++i)
+      p.grads()[i] = std::sin(1.3f * static_cast<float>(i) + 0.7f * static_cast<float>(step));
+  };
+  for (int s = 0; s < 5; ++s) {
+    grads(three, s);
+    grads(untouched, s);
+    adam.Step(three);
+    plain.Step(untouched);
+  }
+  adam.ResetTask(g, 1);
+  std::fill(three.values().begin(), three.values().end(), 0.0f);
+  std::fill(untouched.values().begin(), untouched.values().end(), 0.0f);
+  EXPECT_EQ(adam.task_steps(g)[1], 0);
+  EXPECT_EQ(adam.task_steps(g)[0], 5);
+  for (int s = 0; s < 4; ++s) {
+    grads(three, s);
+    grads(untouched, s);
+    one.grads()[0] = three.grads()[2];
+    one.grads()[1] = three.grads()[3];
+    one.grads()[2] = three.grads()[7];
+    adam.Step(three);
+    plain.Step(untouched);
+    fresh.Step(one);
+  }
+  EXPECT_EQ(three.values()[2], one.values()[0]);  // task 1 == a fresh optimiser
+  EXPECT_EQ(three.values()[3], one.values()[1]);
+  EXPECT_EQ(three.values()[7], one.values()[2]);
+  for (int i : {0, 1, 4, 5, 6, 8}) EXPECT_EQ(three.values()[i], untouched.values()[i]) << i;
+  EXPECT_THROW(adam.SetTaskRanges(g, {{{0, 3}}, {{2, 4}}}), Error);  // overlap
+}
+
 }  // namespace
 }  // namespace apb::nn

@@ -11,12 +11,19 @@
 namespace apb::rl {
 namespace {
 
-std::vector<float> GroupValues(const nn::ApbPolicy& p, int group) {
+// The values of task `task`'s share of a group (the whole group with num_tasks 1).
+std::vector<float> SliceValues(const nn::ApbPolicy& p, int group, int num_tasks, int task) {
   std::vector<float> out;
-  for (const SliceRange& s : TaskSlices(p.params(), group, 1, 0))
+  for (const SliceRange& s : TaskSlices(p.params(), group, num_tasks, task))
     out.insert(out.end(), p.params().values().begin() + s.offset,
                p.params().values().begin() + s.offset + s.size);
   return out;
+}
+std::vector<float> GroupValues(const nn::ApbPolicy& p, int group) {
+  return SliceValues(p, group, 1, 0);
+}
+std::vector<float> TaskValues(const nn::ApbPolicy& p, int group, int task) {
+  return SliceValues(p, group, p.config().num_tasks, task);
 }
 
 Td3RunConfig Small(std::vector<double> params, bool shared) {
@@ -92,6 +99,50 @@ TEST(AdaptationTest, RandomBackboneStaysFrozenAndScratchTrainsEverything) {
     const bool moved = GroupValues(actor, actor.backbone_group()) != before;
     EXPECT_EQ(moved, mode == AdaptMode::kScratch);
   }
+}
+
+// Lockstep seeds are independent learners: seed 0 of a three-seed adaptation (parameter noise,
+// blocks, adapter resets) learns exactly what it learns alone. Its adapter resets restart only
+// its own Adam state (per-task step counts), whatever the other seeds do.
+TEST(AdaptationTest, ASeedLearnsTheSameAloneAndAmongOthers) {
+  auto run = [](std::vector<double> params) {
+    Td3RunConfig a = Small(std::move(params), false);
+    a.loop.block_episodes = 2;
+    a.loop.block_updates = 30;
+    a.loop.start_steps = 0;
+    a.learner.explore = "param";
+    a.learner.param_noise.sigma = 0.01;
+    a.learner.reset.every_episodes = 3;
+    a.learner.reset.init_scale = 0.01;
+    const Td3Run t(a);
+    t.PrepareActor([&](nn::ApbPolicy& actor) {
+      PrepareAdaptationActor(AdaptMode::kRandomBackbone, "", 0.01, 7, actor);
+    });
+    t.loop->Run(nullptr);
+    std::vector<double> curve;
+    for (const EvalPoint& p : t.loop->curve()) curve.push_back(p.returns[0]);
+    nn::ApbPolicy& actor = t.td3().actor();
+    return std::make_pair(curve, TaskValues(actor, actor.adapter_group(), 0));
+  };
+  EXPECT_EQ(run({4.7}), run({4.7, 4.7, 4.7}));
+}
+
+// After a block's updates the next episode acts with the updated actor: with σ = 0 the acting
+// copy equals the actor once the last block of the run has ended.
+TEST(AdaptationTest, EpisodesAfterABlockActWithItsUpdates) {
+  Td3RunConfig a = Small({4.7, 1.0}, false);
+  a.loop.steps = 400;  // two blocks of two 50-step episodes... and one more
+  a.loop.block_episodes = 2;
+  a.loop.block_updates = 20;
+  a.loop.start_steps = 0;
+  a.learner.explore = "param";
+  a.learner.param_noise.sigma = 0.0;
+  const Td3Run t(a);
+  t.loop->Run(nullptr);
+  const auto actor = t.td3().actor().params().values();
+  const auto acting = t.learner().acting_policy()->params().values();
+  EXPECT_TRUE(std::equal(actor.begin(), actor.end(), acting.begin()));
+  EXPECT_GT(t.td3().num_updates(), 0);
 }
 
 TEST(AdaptationTest, MissingBackboneFileIsAClearError) {

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "common/expect_error.h"
+
 #include "rl/adapter_reset.h"
 #include "rl/param_noise.h"
 #include "rl/task_slices.h"
@@ -95,6 +97,7 @@ TEST(AdapterResetTest, ReinitialisesExactlyTheChosenTasksAdaptersAndMoments) {
   nn::ApbPolicy policy(Config(3));
   Init(policy, 3);
   nn::Adam adam(policy.params());
+  UsePerTaskAdamSteps(policy.params(), 3, &adam);
   for (float& g : policy.params().grads()) g = 0.5f;
   adam.Step(policy.params());  // non-zero moments everywhere
   const std::vector<float> before = Values(policy);
@@ -121,6 +124,11 @@ TEST(AdapterResetTest, ReinitialisesExactlyTheChosenTasksAdaptersAndMoments) {
   EXPECT_GT(changed, 17 * 17);  // weights redrawn (biases are set to 0)
   EXPECT_NEAR(std::sqrt(sq / (17 * 17 + 17 + 36 + 6)), 0.01, 0.002);
   EXPECT_EQ(policy.h().Bias(2)[0], 0.0f);
+  EXPECT_EQ(adam.task_steps(policy.adapter_group())[2], 0);  // task 2 alone restarts
+  EXPECT_EQ(adam.task_steps(policy.adapter_group())[1], 1);
+  nn::Adam shared(policy.params());  // no per-task counts: a reset is refused
+  testing::ExpectErrorMentions([&] { ResetTaskGroup(cfg, 1, rng, &policy, &shared); },
+                               "no per-task Adam step counts");
 }
 
 TEST(AdapterResetTest, TrainingWithParamNoiseAndResetsIsDeterministic) {

@@ -7,6 +7,7 @@
 #include <oneapi/tbb/parallel_for.h>
 
 #include "common/error.h"
+#include "rl/adapter_reset.h"
 
 namespace apb::rl {
 namespace {
@@ -77,6 +78,9 @@ Td3::Td3(const Td3Config& config)
   actor_adam_->SetLearningRate(actor_->backbone_group(),
                                config_.shared_backbone ? config_.backbone_lr : config_.actor_lr);
   critic_adam_ = std::make_unique<nn::Adam>(critic_->params(), nn::AdamConfig{config_.critic_lr});
+  // every learner's share of a per-task actor group keeps its own Adam step count, so that one
+  // learner's reset (apb.md §4) restarts its optimiser as if it trained alone
+  UsePerTaskAdamSteps(actor_->params(), t, actor_adam_.get());
 
   const int64_t rows = batch_.rows();
   act_cache_ = actor_->MakeCache(t);

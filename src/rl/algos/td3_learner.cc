@@ -100,7 +100,6 @@ void Td3Learner::AdaptParamNoise(const MultiTaskReplay& replay) {
                       adapt_batch_->batch);
 }
 
-// Episode boundary of one learner: the periodic reset, then a fresh perturbation.
 void Td3Learner::OnEpisodeEnd(int k, int64_t episodes, Rng& rng) {
   const ResetConfig& reset = config_.reset;
   if (reset.every_episodes > 0 && episodes % reset.every_episodes == 0) {
@@ -113,6 +112,9 @@ void Td3Learner::OnEpisodeEnd(int k, int64_t episodes, Rng& rng) {
     for (const SliceRange& r : TaskSlices(actor.params(), group, actor.config().num_tasks, k))
       std::copy_n(src.begin() + r.offset, r.size, dst.begin() + r.offset);
   }
+}
+
+void Td3Learner::OnEpisodeStart(int k, Rng& rng) {
   if (acting_) param_noise_->Perturb(k, td3_->actor(), rng, acting_.get());
 }
 

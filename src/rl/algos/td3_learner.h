@@ -63,7 +63,8 @@ class Td3Learner : public OffPolicyLearner {
   void Act(nn::ConstMatrixView obs, int64_t rows_per_learner, ActionMode mode,
            std::span<Rng> rngs, nn::MatrixView actions) override;
   double Update(const MultiTaskReplay& replay) override;
-  void OnEpisodeEnd(int learner, int64_t episodes, Rng& rng) override;
+  void OnEpisodeEnd(int learner, int64_t episodes, Rng& rng) override;  // the periodic reset
+  void OnEpisodeStart(int learner, Rng& rng) override;  // a new perturbation from the actor
   void Save(h5::File& f, const std::string& group) const override;
   void Load(const h5::File& f, const std::string& group) override;
   void SavePolicy(const std::string& path, const std::string& family,
