@@ -1,0 +1,74 @@
+"""The apb command lines of a unit (arguments after the binary; run with the repository root
+as working directory, so paths inside it are written relative to it)."""
+import os
+
+from .grid import EPISODE_STEPS, METHODS
+from .machine import ROOT
+
+
+def rel(path):
+    r = os.path.relpath(path, ROOT)
+    return path if r.startswith("..") else r
+
+
+def preset_arg(exp):
+    bundled = os.path.join(ROOT, "data", "presets", exp.name + ".toml")
+    return exp.name if os.path.abspath(exp.preset_path) == bundled else rel(exp.preset_path)
+
+
+def flag_value(args, flag, default=None):
+    return args[args.index(flag) + 1] if flag in args else default
+
+
+def meta(unit, settings, work):
+    return ["meta-train", "--preset", preset_arg(unit.experiment), "--tasks",
+            str(settings.meta_tasks), "--seed", str(settings.meta_seed), "--out", rel(work)]
+
+
+def adapt(unit, settings, work):
+    _, flag = METHODS[unit.method]
+    mode = [flag, rel(unit.backbone)] if unit.method == "apb" else [flag]
+    return ["adapt", *mode, "--preset", preset_arg(unit.experiment), "--seeds",
+            str(settings.group_size), "--seed", str(unit.seed), "--explore", unit.protocol,
+            "--out", rel(work)]
+
+
+def expert(unit, settings, work):
+    a = unit.experiment.adapt
+    return ["td3", "--family", a["family"], "--param", repr(float(a["params"][0])), "--seeds",
+            "1", *settings.expert, "--out", rel(work)]
+
+
+def collect(unit, settings, work):
+    return ["collect", "--policy", rel(unit.expert_file), "--learner", "0", "--transitions",
+            str(settings.bc_transitions), "--horizon", str(settings.bc_demo_horizon), "--seed",
+            "1", "--out", rel(os.path.join(work, "demos.h5"))]
+
+
+def bc(unit, settings, work, seed):
+    backbone = ["--backbone", rel(unit.backbone)] if unit.method == "apb" else []
+    return ["bc", "--demos", rel(os.path.join(work, "demos.h5")), "--mode", unit.method,
+            *backbone, "--seed", str(seed), "--eval-horizon", str(settings.bc_eval_horizon),
+            *settings.bc_extra, "--out", rel(os.path.join(work, f"seed{seed}"))]
+
+
+def training_command(unit, settings, work):
+    """The command of a unit that is one apb training run (meta, adapt, expert)."""
+    args = {"meta": meta, "adapt": adapt, "expert": expert}[unit.kind](unit, settings, work)
+    return args[:-2] + list(settings.train_extra) + args[-2:]
+
+
+def planned_steps(unit, settings):
+    """Environment steps (per learner) the unit's training run ends at."""
+    if unit.kind == "meta":
+        return int(unit.experiment.meta["steps"])
+    if unit.kind == "adapt":
+        return int(unit.experiment.adapt["steps"])
+    return int(flag_value(list(settings.expert), "--steps"))
+
+
+def adapt_updates(exp, steps=None):
+    """Updates per learner of an adaptation run: block_updates after every full block."""
+    a = exp.adapt
+    block = int(a["block_episodes"]) * EPISODE_STEPS
+    return (int(steps or a["steps"]) // block) * int(a["block_updates"])

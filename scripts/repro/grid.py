@@ -1,0 +1,169 @@
+"""The reproduction grid (apb.md §4-§8): every unit of work, in the fixed order in which
+`scripts/reproduce run` does them, with the apb command line of each.
+
+Units: one meta-training run per meta-training family (its backbone serves every experiment
+whose preset has the same [meta_train] section: cheetah-vel and cheetah-dir); per experiment,
+method (APB, APB random init, TD3 from scratch) and exploration protocol, one unit per seed
+group (`--seed G --seeds GROUP_SIZE`, independent streams per group); per experiment the BC
+expert (standard TD3 on the OOD task), APB-BC and the full model; the Figure 5 baselines as a
+slot that is not implemented yet.
+"""
+import dataclasses
+import os
+import tomllib
+
+from .machine import ROOT, ReproError
+
+METHODS = {  # name -> (label, apb adapt flag)
+    "apb": ("APB", "--backbone"),
+    "random": ("APB (random init)", "--random-backbone"),
+    "scratch": ("TD3 from scratch", "--scratch"),
+}
+PROTOCOLS = ("param", "action")
+EPISODE_STEPS = 200  # every family's horizon (apb.md §6)
+
+
+@dataclasses.dataclass
+class Settings:
+    """The grid-wide budgets that the presets do not hold."""
+    seeds: int = 10                 # per method and protocol (apb.md §8)
+    group_size: int = 5             # learners per adaptation unit
+    meta_tasks: int = 30
+    meta_seed: int = 1
+    expert: tuple = ("--steps", "60000", "--start-steps", "10000", "--eval-every", "5000",
+                     "--eval-episodes", "5", "--seed", "7")
+    bc_transitions: int = 100000
+    bc_demo_horizon: int = 100
+    bc_eval_horizon: int = 200
+    bc_seeds: int = 10
+    bc_extra: tuple = ("--updates", "5000")  # 100 passes over the demonstrations (choice)
+    train_extra: tuple = ()         # flags added to every training run (meta, adapt, expert)
+
+
+@dataclasses.dataclass
+class Experiment:
+    name: str
+    preset_path: str
+    preset: dict
+    robot: str
+
+    @property
+    def adapt(self):
+        return self.preset["adapt"]
+
+    @property
+    def meta(self):
+        return self.preset["meta_train"]
+
+
+@dataclasses.dataclass
+class Unit:
+    id: str                         # also its folder under results/ and the work dir
+    kind: str                       # meta | adapt | expert | bc | baseline
+    experiment: Experiment
+    deps: list
+    method: str = ""                # adapt: apb|random|scratch; bc: apb|full
+    protocol: str = ""
+    seed: int = 0
+    backbone: str = ""              # data/backbones/NAME.h5 this unit writes or reads
+    expert_file: str = ""
+
+
+def load_preset(path):
+    try:
+        with open(path, "rb") as f:
+            preset = tomllib.load(f)
+    except (OSError, tomllib.TOMLDecodeError) as e:
+        raise ReproError(f"preset {path}: {e}")
+    for section in ("meta_train", "adapt"):
+        if section not in preset:
+            raise ReproError(f"preset {path}: no [{section}] section")
+    return preset
+
+
+def preset_path(name):
+    return name if name.endswith(".toml") else os.path.join(ROOT, "data", "presets", name + ".toml")
+
+
+PAPER = ["cheetah-vel", "cheetah-dir", "ant-goal", "ant-dir", "hopper-rand-params",
+         "walker-rand-params"]
+ROBOTS = {"cheetah-vel": "cheetah", "cheetah-dir": "cheetah", "ant-goal": "ant",
+          "ant-dir": "ant", "hopper-rand-params": "hopper", "walker-rand-params": "walker"}
+
+
+def paper_grid():
+    return [(name, preset_path(name)) for name in PAPER], Settings()
+
+
+def test_grid():
+    """Two tiny experiments sharing one backbone, for the end-to-end test (seconds per unit)."""
+    s = Settings(seeds=4, group_size=2, meta_tasks=3,
+                 expert=("--steps", "600", "--start-steps", "200", "--eval-every", "300",
+                         "--eval-episodes", "1", "--seed", "7", "--batch", "32"),
+                 bc_transitions=400, bc_seeds=2,
+                 bc_extra=("--updates", "20", "--batch", "64", "--eval-episodes", "1"),
+                 train_extra=("--checkpoint-every", "200"))
+    return [(n, preset_path(n)) for n in ("test-cheetah-vel", "test-cheetah-dir")], s
+
+
+def backbone_name(experiments, exp):
+    """The backbone of `exp`: named after the first experiment with the same [meta_train]."""
+    for other in experiments:
+        if other.meta == exp.meta:
+            return other.name
+    raise AssertionError
+
+
+def build(kind="paper", backbones_dir=None):
+    """The grid's units in their fixed order."""
+    specs, settings = paper_grid() if kind == "paper" else test_grid()
+    experiments = []
+    for name, path in specs:
+        preset = load_preset(path)
+        family = preset["adapt"]["family"]
+        experiments.append(Experiment(name, path, preset, ROBOTS.get(family, family)))
+    backbones_dir = backbones_dir or os.path.join(ROOT, "data", "backbones")
+    units, meta_done = [], {}
+
+    def meta_unit(exp):
+        name = backbone_name(experiments, exp)
+        if name not in meta_done:
+            u = Unit(f"meta-train/{name}", "meta", exp, [],
+                     backbone=os.path.join(backbones_dir, name + ".h5"))
+            meta_done[name] = u
+            units.append(u)
+        return meta_done[name]
+
+    def adapt_units(exp):
+        meta = meta_unit(exp)
+        groups = range(1, settings.seeds // settings.group_size + 1)
+        for g in groups:
+            for protocol in PROTOCOLS:
+                for method in METHODS:
+                    units.append(Unit(f"{exp.name}/{method}-{protocol}/seed{g}", "adapt", exp,
+                                      [meta.id] if method == "apb" else [], method, protocol,
+                                      g, backbone=meta.backbone))
+
+    def bc_units(exp):
+        meta = meta_unit(exp)
+        expert_file = os.path.join(backbones_dir, "experts", exp.name + ".h5")
+        expert = Unit(f"{exp.name}/bc/expert", "expert", exp, [], expert_file=expert_file)
+        units.append(expert)
+        for mode in ("apb", "full"):
+            deps = [expert.id] + ([meta.id] if mode == "apb" else [])
+            units.append(Unit(f"{exp.name}/bc/{mode}", "bc", exp, deps, mode,
+                              backbone=meta.backbone, expert_file=expert_file))
+
+    # cheetah first: one meta-training, both adaptation experiments, then BC on both
+    first = [e for e in experiments if backbone_name(experiments, e) == experiments[0].name]
+    for exp in first:
+        adapt_units(exp)
+    for exp in first:
+        bc_units(exp)
+    for exp in experiments:
+        if exp not in first:
+            adapt_units(exp)
+            bc_units(exp)
+    for exp in experiments:
+        units.append(Unit(f"{exp.name}/baselines", "baseline", exp, []))
+    return experiments, settings, units

@@ -1,0 +1,98 @@
+"""What a result records about the machine and the code that produced it: CPU model, GEMM
+kernel, commit, and the frozen apb binary that runs the units."""
+import hashlib
+import os
+import re
+import shutil
+import subprocess
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+class ReproError(Exception):
+    """Bad input or state; the message names the file, unit or argument."""
+
+
+def cpu_model():
+    with open("/proc/cpuinfo") as f:
+        for line in f:
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return "unknown"
+
+
+def gemm_kernel():
+    """The GEMM micro-kernel apb dispatches to on this CPU. For now read from the CPU flags
+    (the build is -march=native: AVX-512F selects the AVX-512 kernel); the one place to change
+    once `apb --version` reports it."""
+    with open("/proc/cpuinfo") as f:
+        for line in f:
+            if line.startswith("flags"):
+                return "avx512" if "avx512f" in line.split() else "avx2"
+    return "avx2"
+
+
+def machine_key():
+    """Rates measured on one machine hold for machines with the same key."""
+    slug = re.sub(r"[^a-z0-9]+", "-", cpu_model().lower()).strip("-")
+    return f"{slug}-{gemm_kernel()}-{os.cpu_count()}cores"
+
+
+def sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def git(*args):
+    return subprocess.run(["git", "-C", ROOT, *args], check=True, capture_output=True,
+                          text=True).stdout.strip()
+
+
+def load_average():
+    with open("/proc/loadavg") as f:
+        return " ".join(f.read().split()[:3])
+
+
+class Binary:
+    """The apb binary the units run, frozen so that rebuilding does not change a running grid,
+    and the commit it was built from."""
+
+    def __init__(self, path, commit):
+        self.path, self.commit = path, commit
+        self.sha256 = sha256(path)
+
+
+def frozen_binary(work_dir, allow_dirty=False):
+    """APB_BIN if set (its commit from APB_COMMIT, PATH.commit, or a name apb-<hex>); else
+    build this checkout and copy build/src/tool/apb to WORK/bin/apb-<commit>."""
+    given = os.environ.get("APB_BIN")
+    if given:
+        if not os.access(given, os.X_OK):
+            raise ReproError(f"APB_BIN={given}: not an executable file")
+        commit = os.environ.get("APB_COMMIT")
+        if not commit and os.path.exists(given + ".commit"):
+            with open(given + ".commit") as f:
+                commit = f.read().strip()
+        if not commit:
+            m = re.search(r"apb-([0-9a-f]{7,40})(-dirty)?$", os.path.basename(given))
+            commit = m and m.group(1) + (m.group(2) or "")
+        if not commit:
+            raise ReproError(f"APB_BIN={given}: cannot tell which commit it was built from; "
+                             "name it apb-<commit>, write PATH.commit, or set APB_COMMIT")
+        return Binary(os.path.abspath(given), commit)
+    dirty = git("status", "--porcelain", "--", "src", "CMakeLists.txt", "cmake")
+    if dirty and not allow_dirty:
+        raise ReproError("src/ has uncommitted changes, so no commit describes the binary: "
+                         "commit them, pass --allow-dirty, or set APB_BIN\n" + dirty)
+    commit = git("rev-parse", "--short=10", "HEAD") + ("-dirty" if dirty else "")
+    frozen = os.path.join(work_dir, "bin", f"apb-{commit}")
+    if not os.path.exists(frozen) or dirty:
+        subprocess.run([os.path.join(ROOT, "scripts", "build"), "apb"], check=True,
+                       stdout=subprocess.DEVNULL)
+        os.makedirs(os.path.dirname(frozen), exist_ok=True)
+        shutil.copy2(os.path.join(ROOT, "build", "src", "tool", "apb"), frozen + ".tmp")
+        os.replace(frozen + ".tmp", frozen)
+    return Binary(frozen, commit)

@@ -1,0 +1,159 @@
+"""Measured rates of this machine (a few seconds of each kind of unit per robot), cached in
+results/calibration/<machine key>.json, and the minutes a unit needs from them. Another CPU,
+kernel or core count has another key, so it calibrates afresh."""
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+
+from . import commands, runner
+from .grid import EPISODE_STEPS
+from .machine import ReproError, cpu_model, gemm_kernel, load_average, machine_key
+
+META_UPDATES, ADAPT_UPDATES, TD3_UPDATES = 300, 200, 300
+BC_SHORT, BC_LONG = 50, 250
+COLLECT_TRANSITIONS = 2000
+
+
+def path(results):
+    return os.path.join(results, "calibration", machine_key() + ".json")
+
+
+def load(results):
+    p = path(results)
+    if not os.path.exists(p):
+        return {}
+    with open(p) as f:
+        return json.load(f).get("robots", {})
+
+
+def _timed(ctx, args, log):
+    rc, wall = runner.run_apb(ctx, args, log)
+    if rc != 0:
+        raise ReproError(f"calibration: apb {args[0]} failed (exit {rc}); see {log}")
+    return wall
+
+
+def _timing(ctx, args, log):
+    _timed(ctx, args, log)
+    return runner.parse_timing(runner.last_line(log, "time:"))
+
+
+def _learning_rates(t, updates, sim_steps, eval_steps):
+    return {"updates_per_s": updates / max(t["learning"], 1e-6),
+            "sim_steps_per_s": sim_steps / max(t["simulation"], 1e-6),
+            "eval_steps_per_s": eval_steps / max(t["evaluation"], 1e-6)}
+
+
+def calibrate_robot(ctx, exp, tmp):
+    """Short runs of every kind of unit on `exp`'s robot; rates in steps or updates per second
+    (meta: lockstep steps of all tasks; adapt: learner-updates over all learners)."""
+    s, out, log = ctx.settings, {}, os.path.join(tmp, "calibration.log")
+    preset = commands.preset_arg(exp)
+    quick = ["--eval-episodes", "1", "--checkpoint-every", "0", "--threads", "0"]
+    n, start = s.meta_tasks, 1000
+    t = _timing(ctx, ["meta-train", "--preset", preset, "--tasks", str(n), "--steps",
+                      str(start + META_UPDATES), "--start-steps", str(start), "--eval-every",
+                      str(10 ** 9), *quick, "--out", f"{tmp}/meta"], log)
+    out["meta"] = _learning_rates(t, META_UPDATES, start + META_UPDATES, 2 * EPISODE_STEPS)
+    block = int(exp.adapt["block_episodes"]) * EPISODE_STEPS
+    k = s.group_size
+    for mode, flag in (("adapt_frozen", "--random-backbone"), ("adapt_scratch", "--scratch")):
+        t = _timing(ctx, ["adapt", flag, "--preset", preset, "--seeds", str(k), "--steps",
+                          str(block), "--set", f"block_updates={ADAPT_UPDATES}",
+                          "--eval-every", str(block), *quick, "--out", f"{tmp}/{mode}"], log)
+        out[mode] = _learning_rates(t, k * ADAPT_UPDATES, k * block, 2 * k * EPISODE_STEPS)
+    a = exp.adapt
+    expert = list(s.expert)
+    batch = ["--batch", commands.flag_value(expert, "--batch")] if "--batch" in expert else []
+    t = _timing(ctx, ["td3", "--family", a["family"], "--param", repr(float(a["params"][0])),
+                      "--seeds", "1", "--steps", str(start + TD3_UPDATES), "--start-steps",
+                      str(start), "--eval-every", str(10 ** 9), *batch, *quick, "--out",
+                      f"{tmp}/td3"], log)
+    out["expert"] = _learning_rates(t, TD3_UPDATES, start + TD3_UPDATES, 2 * EPISODE_STEPS)
+    wall = _timed(ctx, ["collect", "--policy", f"{tmp}/td3/policy.h5", "--transitions",
+                        str(COLLECT_TRANSITIONS), "--horizon", str(s.bc_demo_horizon), "--seed",
+                        "1", "--out", f"{tmp}/demos.h5"], log)
+    out["collect"] = {"transitions_per_s": COLLECT_TRANSITIONS / wall}
+    for mode in ("apb", "full"):
+        walls = []
+        for updates in (BC_SHORT, BC_LONG):
+            backbone = ["--backbone", f"{tmp}/meta/backbone.h5"] if mode == "apb" else []
+            extra = [x for x in s.bc_extra]
+            if "--updates" in extra:
+                i = extra.index("--updates")
+                del extra[i:i + 2]
+            walls.append(_timed(ctx, ["bc", "--demos", f"{tmp}/demos.h5", "--mode", mode,
+                                      *backbone, "--eval-horizon", str(s.bc_eval_horizon),
+                                      *extra, "--updates", str(updates), "--out",
+                                      f"{tmp}/bc-{mode}-{updates}"], log))
+        per = max(walls[1] - walls[0], 1e-6) / (BC_LONG - BC_SHORT)
+        out[f"bc_{mode}"] = {"s_per_update": per, "s_fixed": max(walls[0] - BC_SHORT * per, 0)}
+    return out
+
+
+def calibrate(ctx, robots_needed, force=False):
+    """Measures the robots not cached yet (all of `robots_needed` with force); returns all."""
+    cached = {} if force else load(ctx.results)
+    todo = [e for e in robots_needed if e.robot not in cached]
+    for exp in todo:
+        print(f"calibrating {exp.robot} ({exp.name} preset, a few seconds per kind of unit)...",
+              flush=True)
+        tmp = tempfile.mkdtemp(prefix=f"apb-calibrate-{exp.robot}-")
+        try:
+            load_before, start = load_average(), time.monotonic()
+            cached[exp.robot] = calibrate_robot(ctx, exp, tmp)
+            cached[exp.robot].update(load_before=load_before, load_after=load_average(),
+                                     seconds=round(time.monotonic() - start, 1),
+                                     commit=ctx.binary.commit, measured=runner.utc_now())
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    if todo:
+        p = path(ctx.results)
+        os.makedirs(os.path.dirname(p), exist_ok=True)
+        doc = {"cpu_model": cpu_model(), "kernel": gemm_kernel(), "cores": os.cpu_count(),
+               "robots": cached}
+        with open(p + ".tmp", "w") as f:
+            json.dump(doc, f, indent=1, sort_keys=True)
+        os.replace(p + ".tmp", p)
+    return cached
+
+
+def _training_seconds(r, learners, steps, start, updates, eval_every, episodes):
+    evals = steps // eval_every + 1
+    return (learners * updates / r["updates_per_s"] + learners * steps / r["sim_steps_per_s"]
+            + evals * episodes * learners * EPISODE_STEPS / r["eval_steps_per_s"])
+
+
+def minutes(unit, rates, settings):
+    """Estimated minutes of the whole unit on this machine; None without a calibration."""
+    r = rates.get(unit.experiment.robot)
+    if r is None or unit.kind == "baseline":
+        return None
+    exp = unit.experiment
+    if unit.kind == "meta":
+        m = exp.meta
+        steps, start = int(m["steps"]), int(m.get("start_steps", 0))
+        sec = _training_seconds(r["meta"], 1, steps, start, steps - start,
+                                int(m["eval_every"]), int(m["eval_episodes"]))
+    elif unit.kind == "adapt":
+        a = exp.adapt
+        kind = "adapt_scratch" if unit.method == "scratch" else "adapt_frozen"
+        sec = _training_seconds(r[kind], settings.group_size, int(a["steps"]), 0,
+                                commands.adapt_updates(exp), int(a["eval_every"]),
+                                int(a["eval_episodes"]))
+    elif unit.kind == "expert":
+        e = list(settings.expert)
+        steps, start = int(commands.flag_value(e, "--steps")), int(
+            commands.flag_value(e, "--start-steps"))
+        sec = _training_seconds(r["expert"], 1, steps, start, steps - start,
+                                int(commands.flag_value(e, "--eval-every")),
+                                int(commands.flag_value(e, "--eval-episodes")))
+    else:
+        updates = int(commands.flag_value(list(settings.bc_extra), "--updates", 20000))
+        b = r[f"bc_{unit.method}"]
+        sec = (settings.bc_transitions / r["collect"]["transitions_per_s"]
+               + settings.bc_seeds * (updates * b["s_per_update"] + b["s_fixed"]))
+    return math.ceil(sec / 60 * 10) / 10

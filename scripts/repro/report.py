@@ -1,0 +1,264 @@
+"""The reproduction section of docs/results.md, from results/ alone: the grid's status, the
+meta-training runs, Figure 4 (APB vs TD3 from scratch), the Figure 5 slot, Figure 6 (BC) and
+Figure 7 (APB random init), with mean ± std over seeds and seeded 95% bootstrap intervals of
+the differences, and the paper's claim judged in words for every finished experiment."""
+import os
+
+import numpy as np
+
+from . import plots, results_io, stats
+from .grid import METHODS, PROTOCOLS, backbone_name
+
+FIG = {"fig4": "repro_fig4.png", "fig4_both": "repro_fig4_both.png", "fig6": "repro_fig6.png",
+       "fig7": "repro_fig7.png", "meta": "repro_meta.png"}
+
+
+def num(x, digits=1, sign=False):
+    if x is None or np.isnan(x):
+        return "–"
+    x = round(float(x), digits) + 0.0  # no "-0.0"
+    text = f"{x:+.{digits}f}" if sign else f"{x:.{digits}f}"
+    return text.replace("-", "−")
+
+
+def pm(values):
+    return f"{num(np.mean(values))} ± {num(np.std(values))}"
+
+
+TASK_PARAM = {"cheetah-vel": "v = {}", "cheetah-dir": "cheetah-dir, direction {}",
+              "ant-goal": "goal angle {}", "ant-dir": "direction angle {}",
+              "hopper-rand-params": "α = {}", "walker-rand-params": "α = {}"}
+
+
+def title(exp):
+    """'cheetah-vel → v = −2.0': the meta-training family and the OOD task (apb.md §6)."""
+    a, m = exp.adapt, exp.meta
+    p = float(a["params"][0])
+    text = num(p / np.pi, 2) + "π" if a["family"].startswith("ant") else num(p)
+    return f"{m['family']} → " + TASK_PARAM.get(a["family"], a["family"] + " {}").format(text)
+
+
+class ExperimentData:
+    def __init__(self, results, exp):
+        self.exp = exp
+        self.curves = {(m, p): results_io.adaptation(results, exp.name, m, p)
+                       for m in METHODS for p in PROTOCOLS}
+
+    def seeds(self, method, protocol):
+        c = self.curves[(method, protocol)]
+        return c.seeds if c else 0
+
+    def metrics(self, method, protocol):
+        c = self.curves[(method, protocol)]
+        return c.returns[-1], stats.auc(c.steps, c.returns)
+
+    def better(self, method):
+        """The protocol with the higher mean AUC (apb.md §4: each method's better variant)."""
+        have = [p for p in PROTOCOLS if self.curves[(method, p)] and self.seeds(method, p) > 1]
+        return max(have, key=lambda p: self.metrics(method, p)[1].mean()) if have else None
+
+    def finished(self, seeds):
+        return all(self.seeds(m, p) >= seeds for m in ("apb", "scratch") for p in PROTOCOLS)
+
+
+def diff_cell(a, b):
+    d, lo, hi = stats.bootstrap_diff(a, b)
+    return f"{num(d, sign=True)} [{num(lo, sign=True)}, {num(hi, sign=True)}]", lo, hi
+
+
+def comparison_rows(data, first, second, names):
+    """Rows 'first - second' per protocol and for each method's better protocol."""
+    rows, verdicts = [], {}
+    pairs = [(p, p, f"{p} noise") for p in PROTOCOLS]
+    bf, bs = data.better(first), data.better(second)
+    if bf and bs:
+        pairs.append((bf, bs, f"better protocol each ({names[0]}: {bf}, {names[1]}: {bs})"))
+    for pf, ps, label in pairs:
+        if data.seeds(first, pf) < 2 or data.seeds(second, ps) < 2:
+            continue
+        (fa, aa), (fb, ab) = data.metrics(first, pf), data.metrics(second, ps)
+        cf, lo_f, hi_f = diff_cell(fa, fb)
+        ca, lo_a, hi_a = diff_cell(aa, ab)
+        vf = stats.verdict(lo_f, hi_f, *names)
+        va = stats.verdict(lo_a, hi_a, *names)
+        rows.append(f"| {label} | {cf} | {vf} | {ca} | {va} |")
+        verdicts[label] = (lo_f, hi_f, lo_a, hi_a)
+    return rows, verdicts
+
+
+def claim(data, verdicts, seeds):
+    key = next((k for k in verdicts if k.startswith("better")), None)
+    if not data.finished(seeds) or key is None:
+        have = {f"{m} {p}": data.seeds(m, p) for m in ("apb", "scratch") for p in PROTOCOLS}
+        return ("**The paper's claim is not judged yet**: the experiment is not finished (" +
+                ", ".join(f"{k} {v}/{seeds} seeds" for k, v in have.items()) + ").")
+    lo_f, hi_f, lo_a, hi_a = verdicts[key]
+    ahead = [n for n, lo in (("final return", lo_f), ("AUC", lo_a)) if lo > 0]
+    behind = [n for n, hi in (("final return", hi_f), ("AUC", hi_a)) if hi < 0]
+    if behind:
+        word = f"**refuted**: TD3 from scratch is ahead, resolved in {' and '.join(behind)}"
+    elif ahead:
+        word = f"**reproduced**: APB is ahead, resolved in {' and '.join(ahead)}"
+    else:
+        word = ("**unresolved**: neither method is ahead by more than the seeds resolve "
+                "(both intervals contain 0)")
+    return (f"The paper's claim (APB ahead of TD3 from scratch at equal budget, marginally), "
+            f"each method at its better protocol, {seeds} seeds: {word}.")
+
+
+def method_table(data, methods):
+    out = ["| method | protocol | seeds | final return (step {}) | AUC |", "|---|---|---|---|---|"]
+    last = None
+    for m in methods:
+        for p in PROTOCOLS:
+            c = data.curves[(m, p)]
+            if c is None:
+                out.append(f"| {METHODS[m][0]} | {p} | 0 | – | – |")
+                continue
+            last = int(c.steps[-1])
+            final, auc = data.metrics(m, p)
+            out.append(f"| {METHODS[m][0]} | {p} | {c.seeds} | {pm(final)} | {pm(auc)} |")
+    out[0] = out[0].format(last if last is not None else "–")
+    return out
+
+
+def records_line(data):
+    records = [r for c in data.curves.values() if c for r in c.records]
+    commits = sorted({r["commit"] for r in records})
+    machines = sorted({f"{r['cpu_model']}, {r['kernel']}, {r['cores']} cores" for r in records})
+    wall = sum(r["wall_s"] for r in records) / 3600
+    return (f"{len(records)} units, {wall:.1f} h of wall time; commit(s) {', '.join(commits)}; "
+            f"{'; '.join(machines)}.")
+
+
+def status_table(datas, results, seeds, experiments):
+    out = ["| experiment | meta-training | APB | APB (random init) | TD3 from scratch | BC "
+           "(expert, APB-BC, full) | baselines (Fig. 5) |", "|---|---|---|---|---|---|---|"]
+    meta = results_io.meta_training(results)
+    for d in datas:
+        c = meta.get(backbone_name(experiments, d.exp))
+        meta_cell = f"done ({int(c.steps[-1]):,} steps)" if c else "–"
+        cells = [", ".join(f"{p} {d.seeds(k, p)}/{seeds}" for p in PROTOCOLS) for k in METHODS]
+        bc = [("expert", results_io.expert(results, d.exp.name))] + [
+            (mode, results_io.bc(results, d.exp.name, mode)) for mode in ("apb", "full")]
+        bc_cell = ", ".join(f"{k} {'done' if v is not None else '–'}" for k, v in bc)
+        out.append(f"| {d.exp.name} | {meta_cell} | " + " | ".join(cells) +
+                   f" | {bc_cell} | not implemented |")
+    return out
+
+
+def meta_section(results, figures_dir):
+    meta = results_io.meta_training(results)
+    if not meta:
+        return ["No meta-training unit is finished yet."]
+    out = ["| backbone | tasks × steps | final mean return over the tasks (± std) | wall time "
+           "| commit | CPU, kernel |", "|---|---|---|---|---|---|"]
+    panels = []
+    for name, c in meta.items():
+        r = c.records[0]
+        out.append(f"| `data/backbones/{name}.h5` | {c.seeds} × {int(c.steps[-1]):,} | "
+                   f"{pm(c.returns[-1])} | {r['wall_s'] / 60:.0f} min | {r['commit']} | "
+                   f"{r['cpu_model']}, {r['kernel']} |")
+        panels.append((f"meta-training {name}", c))
+    plots.meta(panels, os.path.join(figures_dir, FIG["meta"]))
+    out += ["", f"![meta-training curves](figures/{FIG['meta']})"]
+    return out
+
+
+def fig4_section(datas, figures_dir, seeds):
+    out, best, both = [], [], []
+    for d in datas:
+        if not any(d.curves[(m, p)] for m in ("apb", "scratch") for p in PROTOCOLS):
+            continue
+        out += [f"#### {title(d.exp)} (`{d.exp.name}`)", ""] + method_table(d, ("apb", "scratch"))
+        rows, verdicts = comparison_rows(d, "apb", "scratch", ("APB", "TD3"))
+        if rows:
+            out += ["", "| APB − TD3 from scratch | final return, 95% bootstrap CI | | AUC, 95% "
+                    "bootstrap CI | |", "|---|---|---|---|---|"] + rows
+        out += ["", claim(d, verdicts, seeds), "", records_line(d), ""]
+        bf, bs = d.better("apb"), d.better("scratch")
+        best.append((title(d.exp), [(f"APB, {bf}", "apb", bf, d.curves[("apb", bf)])] * bool(bf) +
+                     [(f"TD3, {bs}", "scratch", bs, d.curves[("scratch", bs)])] * bool(bs)))
+        both.append((title(d.exp), [(f"{METHODS[m][0]}, {p}", m, p, d.curves[(m, p)])
+                                    for m in ("apb", "scratch") for p in PROTOCOLS
+                                    if d.curves[(m, p)]]))
+    if not best:
+        return ["No adaptation unit is finished yet."]
+    plots.curves(best, os.path.join(figures_dir, FIG["fig4"]))
+    plots.curves(both, os.path.join(figures_dir, FIG["fig4_both"]))
+    return out + [f"![Figure 4: each method at its better protocol](figures/{FIG['fig4']})", "",
+                  f"![Figure 4, both protocols](figures/{FIG['fig4_both']})"]
+
+
+def fig6_section(datas, results, figures_dir):
+    out = ["| experiment | seeds | APB-BC (mean, 95% CI) | full model | APB-BC − full, 95% "
+           "bootstrap CI | | final training MSE (APB-BC; full) |", "|---|---|---|---|---|---|---|"]
+    groups = []
+    for d in datas:
+        apb, full = (results_io.bc(results, d.exp.name, m) for m in ("apb", "full"))
+        if apb is None or full is None:
+            continue
+        (ma, ca), (mf, cf) = stats.mean_ci95(apb[0]), stats.mean_ci95(full[0])
+        cell, lo, hi = diff_cell(apb[0], full[0])
+        out.append(f"| {title(d.exp)} | {len(apb[0])}, {len(full[0])} | {num(ma, 2)} ± "
+                   f"{num(ca, 2)} | {num(mf, 2)} ± {num(cf, 2)} | {cell} | "
+                   f"{stats.verdict(lo, hi, 'APB-BC', 'full model')} | "
+                   f"{num(np.min(apb[1]), 3)}–{num(np.max(apb[1]), 3)}; "
+                   f"{num(np.min(full[1]), 3)}–{num(np.max(full[1]), 3)} |")
+        groups.append((d.exp.name, [("APB-BC", ma, ca), ("full model", mf, cf)]))
+    if not groups:
+        return ["No behaviour-cloning unit is finished yet."]
+    plots.bc_bars(groups, os.path.join(figures_dir, FIG["fig6"]))
+    return out + ["", f"![Figure 6: behaviour cloning](figures/{FIG['fig6']})"]
+
+
+def fig7_section(datas, figures_dir):
+    out, panels = [], []
+    for d in datas:
+        if not any(d.curves[("random", p)] for p in PROTOCOLS):
+            continue
+        out += [f"#### {title(d.exp)} (`{d.exp.name}`)", ""] + method_table(d, ("random",))
+        for other, name in (("scratch", "TD3"), ("apb", "APB")):
+            rows, _ = comparison_rows(d, "random", other, ("APB (random init)", name))
+            if rows:
+                out += ["", f"| APB (random init) − {name} | final return, 95% bootstrap CI | |"
+                        " AUC, 95% bootstrap CI | |", "|---|---|---|---|---|"] + rows
+        out.append("")
+        lines = []
+        for m in ("random", "apb", "scratch"):
+            p = d.better(m)
+            if p:
+                lines.append((f"{METHODS[m][0]}, {p}", m, p, d.curves[(m, p)]))
+        panels.append((title(d.exp), lines))
+    if not panels:
+        return ["No APB (random init) unit is finished yet."]
+    plots.curves(panels, os.path.join(figures_dir, FIG["fig7"]))
+    return out + [f"![Figure 7: APB (random init)](figures/{FIG['fig7']})"]
+
+
+def build(results, experiments, settings, figures_dir):
+    """The markdown of the section; writes the figures into figures_dir."""
+    os.makedirs(figures_dir, exist_ok=True)
+    for stale in FIG.values():  # a figure without data must not survive from an earlier run
+        if os.path.exists(os.path.join(figures_dir, stale)):
+            os.remove(os.path.join(figures_dir, stale))
+    datas = [ExperimentData(results, e) for e in experiments]
+    seeds = settings.seeds
+    md = ["### Status of the grid", "", *status_table(datas, results, seeds, experiments), "",
+          "### Meta-training", "", *meta_section(results, figures_dir), "",
+          "### Figure 4: APB vs TD3 from scratch", "",
+          "Mean ± std over seeds; final return at the last evaluation, AUC = mean return over "
+          "training. Differences: mean over seeds of one method minus the other's, with a 95% "
+          f"percentile bootstrap interval ({stats.BOOTSTRAP_RESAMPLES} resamples of each "
+          f"method's seeds, seed {stats.BOOTSTRAP_SEED}); *resolved* when it excludes 0. The "
+          "better protocol of a method is the one with the higher mean AUC.", "",
+          *fig4_section(datas, figures_dir, seeds), "",
+          "### Figure 5: meta-RL baselines", "",
+          "Not implemented yet (MAML, ANIL, CAVIA, PEARL, VariBAD, Meta-DT: apb.md §10); "
+          "`scripts/reproduce status` lists their slots.", "",
+          "### Figure 6: behaviour cloning", "",
+          "Per seed the mean return of its evaluation episodes at H_eval; mean over seeds with "
+          "a Student-t 95% interval, the difference with the bootstrap interval as above.", "",
+          *fig6_section(datas, results, figures_dir), "",
+          "### Figure 7: APB (random init)", "", *fig7_section(datas, figures_dir)]
+    return "\n".join(md) + "\n"

@@ -1,0 +1,85 @@
+"""Reading finished units back from results/ (only folders whose `done` manifest verifies):
+adaptation curves of a method and protocol with their seed groups joined, meta-training
+curves, BC returns."""
+import csv
+import dataclasses
+import glob
+import os
+
+import numpy as np
+
+from . import backbones, store
+
+
+@dataclasses.dataclass
+class Curves:
+    steps: np.ndarray          # (evals,)
+    returns: np.ndarray        # (evals x seeds)
+    records: list              # unit.json of every seed group, in seed order
+
+    @property
+    def seeds(self):
+        return self.returns.shape[1]
+
+
+def finished(pattern):
+    """Finished unit folders matching the glob, sorted by their trailing seed number."""
+    def key(p):
+        tail = os.path.basename(p.rstrip("/"))
+        digits = "".join(c for c in tail if c.isdigit())
+        return (int(digits) if digits else 0, p)
+    return sorted((p for p in glob.glob(pattern) if os.path.isdir(p) and store.verify(p) is None),
+                  key=key)
+
+
+def read_curve(folder):
+    with open(os.path.join(folder, "curve.csv")) as f:
+        return backbones.curve_arrays(f.read())
+
+
+def adaptation(results, experiment, method, protocol):
+    """The joined seed groups of one method and protocol, or None if none is finished."""
+    folders = finished(os.path.join(results, experiment, f"{method}-{protocol}", "seed*"))
+    if not folders:
+        return None
+    parts = [read_curve(f) for f in folders]
+    steps = parts[0][0]
+    for f, (s, _) in zip(folders, parts):
+        if not np.array_equal(s, steps):
+            raise ValueError(f"{f}/curve.csv: evaluation steps differ from {folders[0]}")
+    return Curves(steps, np.concatenate([r for _, r in parts], axis=1),
+                  [store.read_unit_json(f) for f in folders])
+
+
+def meta_training(results):
+    """{backbone name: Curves over the tasks} of every finished meta-training unit."""
+    out = {}
+    for folder in finished(os.path.join(results, "meta-train", "*")):
+        steps, returns = read_curve(folder)
+        out[os.path.basename(folder)] = Curves(steps, returns, [store.read_unit_json(folder)])
+    return out
+
+
+def bc(results, experiment, mode):
+    """(per-seed mean return at H_eval (seeds,), per-seed final loss, unit.json) or None."""
+    folder = os.path.join(results, experiment, "bc", mode)
+    if not finished(folder):
+        return None
+    per_seed, final_loss = {}, {}
+    with open(os.path.join(folder, "returns.csv")) as f:
+        for row in csv.DictReader(f):
+            per_seed.setdefault(int(row["seed"]), []).append(float(row["return"]))
+    with open(os.path.join(folder, "loss.csv")) as f:
+        for row in csv.DictReader(f):
+            final_loss[int(row["seed"])] = float(row["loss"])  # rows in step order
+    seeds = sorted(per_seed)
+    return (np.array([np.mean(per_seed[s]) for s in seeds]),
+            np.array([final_loss.get(s, np.nan) for s in seeds]), store.read_unit_json(folder))
+
+
+def expert(results, experiment):
+    folder = os.path.join(results, experiment, "bc", "expert")
+    if not finished(folder):
+        return None
+    steps, returns = read_curve(folder)
+    return Curves(steps, returns, [store.read_unit_json(folder)])

@@ -1,0 +1,282 @@
+"""Runs one unit with the frozen apb binary in its work dir (WORK/<unit id>), resuming a
+checkpointed run, redoing one that cannot resume, and writes the finished unit into results/
+(and its backbone or expert into data/backbones/) only when the run completed."""
+import datetime
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import time
+
+import h5py
+
+from . import backbones, commands, store
+from .machine import ROOT, ReproError, cpu_model, gemm_kernel, load_average, sha256
+
+FINISHED = "finished.json"  # written into the work dir once its apb run(s) exited cleanly
+
+
+class Context:
+    def __init__(self, experiments, settings, results, work, backbones_dir, binary=None,
+                 nice=10, lock_fd=None):
+        self.experiments, self.settings = experiments, settings
+        self.results, self.work, self.backbones_dir = results, work, backbones_dir
+        self.binary, self.nice, self.lock_fd = binary, nice, lock_fd
+
+    def results_dir(self, unit):
+        return os.path.join(self.results, unit.id)
+
+    def work_dir(self, unit):
+        return os.path.join(self.work, unit.id)
+
+
+def utc_now():
+    return datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def shell_line(args):
+    import shlex
+    return " ".join(shlex.quote(a) for a in args)
+
+
+_child = None
+
+
+def _forward(signum, frame):
+    if _child is not None and _child.poll() is None:
+        _child.send_signal(signum)
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def run_apb(ctx, args, log_path):
+    """Runs `apb ARGS` at nice, logging to `log_path`; returns (exit code, wall seconds)."""
+    global _child
+    env = dict(os.environ, APB_DATA=os.path.join(ROOT, "data"))
+    cmd = ["nice", "-n", str(ctx.nice), ctx.binary.path, *args]
+    start = time.monotonic()
+    with open(log_path, "a") as log:
+        log.write(f"# {utc_now()} {shell_line(['apb', *args])}\n")
+        log.flush()
+        fds = (ctx.lock_fd,) if ctx.lock_fd is not None else ()
+        _child = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                  pass_fds=fds)
+        old = {s: signal.signal(s, _forward) for s in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            rc = _child.wait()
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+            _child = None
+    return rc, time.monotonic() - start
+
+
+def last_line(log_path, prefix):
+    found = ""
+    with open(log_path, errors="replace") as f:
+        for line in f:
+            for piece in line.split("\r"):
+                if piece.startswith(prefix):
+                    found = piece.strip()
+    return found
+
+
+def read_text(path):
+    with open(path) as f:
+        return f.read()
+
+
+def recorded_args(work):
+    path = os.path.join(work, "command.txt")
+    return read_text(path).splitlines() if os.path.exists(path) else None
+
+
+def load_attempts(work):
+    path = os.path.join(work, "attempts.json")
+    return json.loads(read_text(path)) if os.path.exists(path) else []
+
+
+def save_attempts(work, attempts):
+    with open(os.path.join(work, "attempts.json.tmp"), "w") as f:
+        json.dump(attempts, f, indent=1)
+    os.replace(os.path.join(work, "attempts.json.tmp"), os.path.join(work, "attempts.json"))
+
+
+def attempt(ctx, work, args, log):
+    """One apb process of a unit, recorded in WORK/attempts.json (a killed one keeps
+    'wall_s': null)."""
+    attempts = load_attempts(work)
+    attempts.append({"command": shell_line(["apb", *args]), "started": utc_now(),
+                     "load": load_average(), "wall_s": None, "exit": None})
+    save_attempts(work, attempts)
+    rc, wall = run_apb(ctx, args, log)
+    attempts[-1].update(wall_s=round(wall, 1), exit=rc)
+    save_attempts(work, attempts)
+    return rc
+
+
+def train(ctx, unit):
+    """The unit's one training run, resumed from its checkpoint when its command matches."""
+    work = ctx.work_dir(unit)
+    log = work + ".log"
+    if os.path.exists(os.path.join(work, FINISHED)):
+        return
+    args = commands.training_command(unit, ctx.settings, work)
+    steps = commands.planned_steps(unit, ctx.settings)
+    resumable = (recorded_args(work) == args and
+                 os.path.exists(os.path.join(work, "checkpoint.h5")))
+    if os.path.isdir(work) and not resumable:
+        print(f"   {unit.id}: work dir {work} cannot be resumed (no checkpoint or another "
+              "command): starting it again", flush=True)
+        keep = load_attempts(work)
+        shutil.rmtree(work)
+        os.makedirs(work)
+        save_attempts(work, keep)
+    os.makedirs(work, exist_ok=True)
+    if resumable:
+        print(f"   {unit.id}: resuming from {work}/checkpoint.h5", flush=True)
+        rc = attempt(ctx, work, [args[0], "--resume", commands.rel(work)], log)
+        if rc != 0:
+            print(f"   {unit.id}: resume failed (exit {rc}, {log}): starting again", flush=True)
+            shutil.rmtree(work)
+            os.makedirs(work)
+    if not resumable or rc != 0:
+        rc = attempt(ctx, work, args, log)
+    final = last_line(log, "final evaluation at step")
+    if rc != 0 or not final.startswith(f"final evaluation at step {steps}:"):
+        raise ReproError(f"unit {unit.id}: apb exited {rc} without its final evaluation at "
+                         f"step {steps}; see {log}")
+    with open(os.path.join(work, FINISHED), "w") as f:
+        json.dump({"final_evaluation": final, "timing": last_line(log, "time:")}, f)
+
+
+def machine_record(ctx, work):
+    attempts = load_attempts(work)
+    walls = [a["wall_s"] for a in attempts if a["wall_s"] is not None]
+    return {"commit": ctx.binary.commit, "binary_sha256": ctx.binary.sha256,
+            "cpu_model": cpu_model(), "kernel": gemm_kernel(), "cores": os.cpu_count(),
+            "nice": ctx.nice, "wall_s": round(sum(walls), 1),
+            "killed_attempts": sum(a["wall_s"] is None for a in attempts),
+            "attempts": attempts, "finished": utc_now()}
+
+
+def unit_record(ctx, unit, work, **extra):
+    exp = unit.experiment
+    record = {"unit": unit.id, "kind": unit.kind, "experiment": exp.name,
+              "preset": commands.preset_arg(exp), "method": unit.method,
+              "protocol": unit.protocol, "seed": unit.seed}
+    record.update(machine_record(ctx, work))
+    record.update(extra)
+    return json.dumps(record, indent=1, sort_keys=True) + "\n"
+
+
+def file_record(path):
+    return {"file": commands.rel(path), "sha256": sha256(path)}
+
+
+def finish_training(ctx, unit):
+    work = ctx.work_dir(unit)
+    done = json.loads(read_text(os.path.join(work, FINISHED)))
+    curve = read_text(os.path.join(work, "curve.csv"))
+    config = read_text(os.path.join(work, "config.toml"))
+    args = recorded_args(work)
+    extra = {"learners": len(backbones.curve_arrays(curve)[1][0]),
+             "steps": commands.planned_steps(unit, ctx.settings), **done}
+    if unit.kind == "adapt" and unit.method == "apb":
+        extra["backbone"] = file_record(unit.backbone)
+    if unit.kind in ("meta", "expert"):
+        target = unit.backbone if unit.kind == "meta" else unit.expert_file
+        source = os.path.join(work, "backbone.h5" if unit.kind == "meta" else "policy.h5")
+        steps, returns = backbones.curve_arrays(curve)
+        provenance = {"unit": unit.id, "preset": unit.experiment.name,
+                      "command": shell_line(["apb", *args]), "commit": ctx.binary.commit,
+                      "steps": extra["steps"], "config": config, "curve_steps": steps,
+                      "curve_returns": returns, "cpu": cpu_model(), "kernel": gemm_kernel(),
+                      "final_evaluation": done["final_evaluation"]}
+        if unit.kind == "meta":
+            provenance.update(tasks=ctx.settings.meta_tasks, seed=ctx.settings.meta_seed,
+                              meta_train=backbones.section_text(unit.experiment.preset_path,
+                                                                "meta_train"))
+        backbones.write(source, target, provenance)
+        extra["backbone" if unit.kind == "meta" else "expert"] = file_record(target)
+    files = {"curve.csv": curve, "config.toml": config,
+             "command.txt": shell_line(["apb", *args]) + "\n",
+             store.UNIT_JSON: unit_record(ctx, unit, work, **extra)}
+    store.write_unit(ctx.results_dir(unit), files)
+
+
+def bc_progress(settings):
+    def progress(work):
+        seeds = range(1, settings.bc_seeds + 1)
+        done = sum(os.path.exists(os.path.join(work, f"seed{s}", "bc.h5")) for s in seeds)
+        return done / len(seeds)
+    return progress
+
+
+def run_bc(ctx, unit):
+    """Demonstrations from the committed expert, then one `apb bc` per seed; a seed whose
+    bc.h5 exists is kept (bc.h5 is written atomically at the end of its run)."""
+    work = ctx.work_dir(unit)
+    log = work + ".log"
+    os.makedirs(work, exist_ok=True)
+    # the files this unit's seeds depend on: another expert or backbone starts it again
+    inputs = sha256(unit.expert_file) + (" " + sha256(unit.backbone) if unit.method == "apb"
+                                         else "")
+    marker = os.path.join(work, "inputs.sha256")
+    if not (os.path.exists(marker) and read_text(marker).strip() == inputs and
+            os.path.exists(os.path.join(work, "demos.h5"))):
+        keep = load_attempts(work)
+        shutil.rmtree(work)
+        os.makedirs(work)
+        save_attempts(work, keep)
+        if attempt(ctx, work, commands.collect(unit, ctx.settings, work), log) != 0:
+            raise ReproError(f"unit {unit.id}: apb collect failed; see {log}")
+        with open(marker, "w") as f:
+            f.write(inputs + "\n")
+    lines = [shell_line(["apb", *commands.collect(unit, ctx.settings, work)])]
+    returns, losses = ["seed,episode,return\n"], ["seed,step,loss\n"]
+    settings = {}
+    for seed in range(1, ctx.settings.bc_seeds + 1):
+        args = commands.bc(unit, ctx.settings, work, seed)
+        lines.append(shell_line(["apb", *args]))
+        out = os.path.join(work, f"seed{seed}")
+        if not os.path.exists(os.path.join(out, "bc.h5")):
+            shutil.rmtree(out, ignore_errors=True)
+            if attempt(ctx, work, args, log) != 0:
+                raise ReproError(f"unit {unit.id}: apb bc seed {seed} failed; see {log}")
+        with h5py.File(os.path.join(out, "bc.h5"), "r") as f:
+            returns += [f"{seed},{i},{r!r}\n" for i, r in enumerate(f["eval_returns"][:])]
+            losses += [f"{seed},{s},{l!r}\n" for s, l in zip(f["loss_steps"][:], f["losses"][:])]
+            settings = {k: (v.decode() if isinstance(v, bytes) else
+                            v.item() if hasattr(v, "item") else v)
+                        for k, v in f.attrs.items() if k not in ("seed", "demos", "backbone")}
+    extra = {"bc": settings, "seeds": ctx.settings.bc_seeds,
+             "expert": file_record(unit.expert_file)}
+    if unit.method == "apb":
+        extra["backbone"] = file_record(unit.backbone)
+    files = {"returns.csv": "".join(returns), "loss.csv": "".join(losses),
+             "command.txt": "\n".join(lines) + "\n",
+             store.UNIT_JSON: unit_record(ctx, unit, work, **extra)}
+    store.write_unit(ctx.results_dir(unit), files)
+
+
+def run_unit(ctx, unit):
+    if unit.kind == "bc":
+        run_bc(ctx, unit)
+    else:
+        train(ctx, unit)
+        finish_training(ctx, unit)
+    shutil.rmtree(ctx.work_dir(unit), ignore_errors=True)  # checkpoints: large, regenerable
+    log = ctx.work_dir(unit) + ".log"
+    if os.path.exists(log):
+        os.replace(log, log + ".finished")
+
+
+def parse_timing(line):
+    """{'wall': .., 'simulation': .., 'learning': .., 'evaluation': ..} from apb's time line."""
+    m = re.match(r"time: ([\d.]+) s wall; simulation ([\d.]+) s, learning ([\d.]+) s .*"
+                 r"evaluation ([\d.]+) s", line)
+    if not m:
+        raise ReproError(f"cannot read apb's timing line: {line!r}")
+    return dict(zip(("wall", "simulation", "learning", "evaluation"), map(float, m.groups())))

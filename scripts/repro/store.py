@@ -1,0 +1,121 @@
+"""Finished units on disk. A unit's folder under results/ is written whole into a temporary
+sibling folder, with a `done` manifest (sha256sum format: every other file's checksum) written
+last, and renamed into place: a folder without a manifest whose checksums match is never a
+finished unit. `classify` tells done / partial / missing / stale from the files alone."""
+import dataclasses
+import json
+import os
+import shutil
+
+from .machine import ReproError, sha256
+
+MANIFEST = "done"
+UNIT_JSON = "unit.json"
+
+
+@dataclasses.dataclass
+class State:
+    state: str          # done | partial | missing | stale | blocked | not implemented
+    detail: str = ""
+    progress: float = 0.0  # fraction of a partial unit already done (for the estimate)
+
+
+def verify(folder):
+    """None if `folder` holds a valid manifest and every file it lists, else why not."""
+    path = os.path.join(folder, MANIFEST)
+    if not os.path.exists(path):
+        return "no 'done' manifest (the unit did not finish)"
+    listed = set()
+    with open(path) as f:
+        for n, line in enumerate(f, 1):
+            digest, _, name = line.rstrip("\n").partition("  ")
+            if not name or len(digest) != 64:
+                return f"{MANIFEST} line {n} is not '<sha256>  <file>'"
+            file = os.path.join(folder, name)
+            if not os.path.exists(file):
+                return f"{name} is listed in '{MANIFEST}' but missing"
+            if sha256(file) != digest:
+                return f"{name} does not match its checksum in '{MANIFEST}'"
+            listed.add(name)
+    extra = set(os.listdir(folder)) - listed - {MANIFEST}
+    if extra:
+        return f"files not in '{MANIFEST}': {', '.join(sorted(extra))}"
+    if UNIT_JSON not in listed:
+        return f"no {UNIT_JSON}"
+    return None
+
+
+def read_unit_json(folder):
+    with open(os.path.join(folder, UNIT_JSON)) as f:
+        return json.load(f)
+
+
+def write_unit(folder, files):
+    """Writes `files` ({name: bytes | str}) as the finished unit `folder`: into a temporary
+    sibling, manifest last, then renamed over whatever unfinished folder was there."""
+    parent, name = os.path.split(folder.rstrip("/"))
+    os.makedirs(parent, exist_ok=True)
+    tmp = os.path.join(parent, f".{name}.tmp-{os.getpid()}")
+    shutil.rmtree(tmp, ignore_errors=True)
+    os.makedirs(tmp)
+    lines = []
+    for file, content in sorted(files.items()):
+        if "/" in file or file == MANIFEST:
+            raise ReproError(f"unit file name '{file}' is not allowed")
+        data = content.encode() if isinstance(content, str) else content
+        with open(os.path.join(tmp, file), "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        lines.append(f"{sha256(os.path.join(tmp, file))}  {file}\n")
+    with open(os.path.join(tmp, MANIFEST), "w") as f:
+        f.writelines(lines)
+        f.flush()
+        os.fsync(f.fileno())
+    if os.path.exists(folder):
+        if verify(folder) is None:
+            shutil.rmtree(tmp)
+            raise ReproError(f"{folder} is already a finished unit; not overwritten")
+        shutil.rmtree(folder)
+    os.rename(tmp, folder)
+
+
+def leftovers(folder):
+    """Temporary folders of an interrupted write_unit of `folder`."""
+    parent, name = os.path.split(folder.rstrip("/"))
+    if not os.path.isdir(parent):
+        return []
+    return [os.path.join(parent, e) for e in os.listdir(parent)
+            if e.startswith(f".{name}.tmp-")]
+
+
+def work_progress(work):
+    """Fraction of a work dir's run done, from its curve.csv and config.toml (0 if unknown)."""
+    try:
+        with open(os.path.join(work, "curve.csv")) as f:
+            last = f.readlines()[-1].split(",")[0]
+        with open(os.path.join(work, "config.toml")) as f:
+            steps = next(int(l.split("=")[1]) for l in f if l.startswith("steps ="))
+        return min(1.0, int(last) / steps)
+    except (OSError, IndexError, ValueError, StopIteration):
+        return 0.0
+
+
+def classify(results_dir, work_dir, check=None, progress=work_progress):
+    """The state of one unit from its results folder and its work dir. `check(unit_json)`
+    returns a reason when a finished unit no longer fits (its backbone changed: stale);
+    `progress(work_dir)` the fraction of a partial unit already done."""
+    tmp = leftovers(results_dir)
+    if os.path.isdir(results_dir):
+        why = verify(results_dir)
+        if why is None:
+            reason = check(read_unit_json(results_dir)) if check else None
+            return State("stale", reason) if reason else State("done")
+        return State("partial", f"{results_dir}: {why}")
+    if os.path.isdir(work_dir):
+        p = progress(work_dir)
+        where = f"{p:.0%} done" if p else "nothing evaluated yet"
+        return State("partial", f"work dir {work_dir} ({where}), not finished", p)
+    if tmp:
+        return State("partial", f"interrupted write: {tmp[0]}")
+    return State("missing")

@@ -1,0 +1,172 @@
+#!/usr/bin/python3
+"""The bookkeeping of scripts/reproduce and scripts/figures without running apb: a unit's
+state from a fake results tree (done / partial / missing / stale), the manifest's checks, the
+grid's order and dependencies, the backbone provenance check, and the statistics (AUC and
+intervals against hand computation, the bootstrap deterministic)."""
+import json
+import os
+import sys
+import tempfile
+import unittest
+
+import h5py
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
+                                "scripts"))
+from repro import backbones, grid, grid_state, runner, stats, store  # noqa: E402
+
+
+def finished_unit(folder, record=None):
+    store.write_unit(folder, {"curve.csv": "step,learner,return\n0,0,-1\n",
+                              store.UNIT_JSON: json.dumps(record or {"unit": "x"})})
+
+
+class StoreTest(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.results = os.path.join(self.tmp.name, "results", "e", "apb-param", "seed1")
+        self.work = os.path.join(self.tmp.name, "work", "e", "apb-param", "seed1")
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def state(self, check=None):
+        return store.classify(self.results, self.work, check)
+
+    def test_missing_then_done(self):
+        self.assertEqual(self.state().state, "missing")
+        finished_unit(self.results)
+        self.assertEqual(self.state().state, "done")
+        self.assertEqual(os.listdir(os.path.dirname(self.results)), ["seed1"])  # no tmp left
+
+    def test_no_manifest_is_partial(self):
+        os.makedirs(self.results)
+        with open(os.path.join(self.results, "curve.csv"), "w") as f:
+            f.write("step,learner,return\n")
+        s = self.state()
+        self.assertEqual(s.state, "partial")
+        self.assertIn("no 'done' manifest", s.detail)
+
+    def test_changed_missing_or_extra_file_is_partial(self):
+        finished_unit(self.results)
+        with open(os.path.join(self.results, "curve.csv"), "a") as f:
+            f.write("1,0,2\n")
+        self.assertIn("curve.csv does not match its checksum", self.state().detail)
+        os.remove(os.path.join(self.results, "curve.csv"))
+        self.assertIn("curve.csv is listed in 'done' but missing", self.state().detail)
+        finished_unit(self.results)  # an unfinished folder is replaced
+        with open(os.path.join(self.results, "extra.txt"), "w") as f:
+            f.write("x")
+        self.assertIn("files not in 'done': extra.txt", self.state().detail)
+
+    def test_finished_unit_is_not_overwritten(self):
+        finished_unit(self.results)
+        with self.assertRaisesRegex(Exception, "already a finished unit"):
+            finished_unit(self.results)
+
+    def test_work_dir_is_partial_with_its_progress(self):
+        os.makedirs(self.work)
+        with open(os.path.join(self.work, "curve.csv"), "w") as f:
+            f.write("step,learner,return\n0,0,-1\n2000,0,-1\n")
+        with open(os.path.join(self.work, "config.toml"), "w") as f:
+            f.write("family = \"x\"\nsteps = 8000\n")
+        s = self.state()
+        self.assertEqual((s.state, s.progress), ("partial", 0.25))
+        self.assertIn("25% done", s.detail)
+
+    def test_interrupted_write_is_partial(self):
+        os.makedirs(os.path.join(os.path.dirname(self.results), ".seed1.tmp-123"))
+        self.assertIn("interrupted write", self.state().detail)
+
+    def test_stale_when_the_check_objects(self):
+        finished_unit(self.results, {"unit": "x", "backbone": {"sha256": "a"}})
+        s = self.state(lambda record: "changed" if record["backbone"]["sha256"] != "b" else None)
+        self.assertEqual((s.state, s.detail), ("stale", "changed"))
+
+
+class GridTest(unittest.TestCase):
+    def test_paper_grid_order_and_dependencies(self):
+        experiments, settings, units = grid.build("paper")
+        self.assertEqual([e.name for e in experiments], grid.PAPER)
+        kinds = [u.kind for u in units]
+        # 5 meta-trainings (cheetah-dir shares cheetah-vel's), 6 x 3 x 2 x 2 seed groups,
+        # 6 x (expert, APB-BC, full), 6 baseline slots
+        self.assertEqual((kinds.count("meta"), kinds.count("adapt"), kinds.count("expert"),
+                          kinds.count("bc"), kinds.count("baseline")), (5, 72, 6, 12, 6))
+        ids = [u.id for u in units]
+        self.assertEqual(ids[0], "meta-train/cheetah-vel")
+        self.assertEqual(ids[1], "cheetah-vel/apb-param/seed1")
+        self.assertLess(ids.index("cheetah-dir/scratch-action/seed2"),
+                        ids.index("cheetah-vel/bc/expert"))
+        self.assertLess(ids.index("cheetah-dir/bc/full"), ids.index("meta-train/ant-goal"))
+        by_id = {u.id: u for u in units}
+        self.assertEqual(by_id["cheetah-dir/apb-param/seed1"].deps, ["meta-train/cheetah-vel"])
+        self.assertEqual(by_id["cheetah-dir/random-param/seed1"].deps, [])
+        self.assertEqual(by_id["cheetah-vel/bc/apb"].deps,
+                         ["cheetah-vel/bc/expert", "meta-train/cheetah-vel"])
+        self.assertEqual(settings.seeds // settings.group_size, 2)
+
+    def test_blocked_until_its_meta_training_is_done(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            experiments, settings, units = grid.build("test", os.path.join(tmp, "bb"))
+            ctx = runner.Context(experiments, settings, os.path.join(tmp, "r"),
+                                 os.path.join(tmp, "w"), os.path.join(tmp, "bb"))
+            states = grid_state.unit_states(ctx, units)
+            self.assertEqual(states["test-cheetah-dir/apb-param/seed1"].state, "blocked")
+            self.assertEqual(states["test-cheetah-dir/random-param/seed1"].state, "missing")
+            self.assertEqual(states["test-cheetah-dir/baselines"].state, "not implemented")
+
+
+class ProvenanceTest(unittest.TestCase):
+    def test_check_names_the_differing_key(self):
+        experiments, settings, _ = grid.build("test")
+        exp = experiments[1]  # test-cheetah-dir: the same [meta_train] as test-cheetah-vel
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "b.h5")
+            text = backbones.section_text(experiments[0].preset_path, "meta_train")
+            with h5py.File(path, "w") as f:
+                for k, v in {"meta_train": text, "steps": 400, "tasks": settings.meta_tasks,
+                             "seed": settings.meta_seed, "preset": "test-cheetah-vel"}.items():
+                    f.attrs["provenance_" + k] = v
+            self.assertIsNone(backbones.check(path, exp, settings))
+            with h5py.File(path, "r+") as f:
+                f.attrs["provenance_meta_train"] = text.replace("eval_episodes = 1",
+                                                                "eval_episodes = 2")
+            reason = backbones.check(path, exp, settings)
+            self.assertIn("eval_episodes = 2 in the backbone, 1 in the preset", reason)
+            self.assertIn("b.h5", reason)
+            with h5py.File(path, "w"):
+                pass
+            self.assertIn("has no provenance", backbones.check(path, exp, settings))
+
+
+class StatsTest(unittest.TestCase):
+    def test_auc_by_hand(self):
+        steps = [0, 1000, 3000]
+        returns = np.array([[0.0, 1.0], [2.0, 1.0], [2.0, 4.0]])
+        # seed 0: (0+2)/2*1000 + (2+2)/2*2000 = 5000 over 3000; seed 1: 1000 + 5000 = 6000
+        np.testing.assert_allclose(stats.auc(steps, returns), [5000 / 3000, 6000 / 3000])
+
+    def test_mean_ci95_by_hand(self):
+        mean, half = stats.mean_ci95([1.0, 2.0, 3.0])
+        self.assertAlmostEqual(mean, 2.0)
+        self.assertAlmostEqual(half, 4.303 * 1.0 / np.sqrt(3))
+
+    def test_bootstrap_is_deterministic_and_exact_without_spread(self):
+        a, b = [3.0, 1.0, 2.0, 5.0], [0.0, 1.0, -1.0]
+        self.assertEqual(stats.bootstrap_diff(a, b), stats.bootstrap_diff(a, b))
+        d, lo, hi = stats.bootstrap_diff(a, b)
+        self.assertAlmostEqual(d, 2.75)
+        self.assertLess(lo, d)
+        self.assertGreater(hi, d)
+        self.assertEqual(stats.bootstrap_diff([2.0] * 5, [1.0] * 4), (1.0, 1.0, 1.0))
+
+    def test_verdict_words(self):
+        self.assertEqual(stats.verdict(0.5, 2.0), "resolved: APB ahead")
+        self.assertEqual(stats.verdict(-3.0, -1.0), "resolved: TD3 ahead")
+        self.assertIn("unresolved", stats.verdict(-1.0, 1.0))
+
+
+if __name__ == "__main__":
+    unittest.main()

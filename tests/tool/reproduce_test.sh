@@ -1,0 +1,113 @@
+#!/usr/bin/env bash
+# scripts/reproduce end to end on the test grid (data/presets/test-*.toml, seconds per unit):
+# a unit killed with SIGKILL mid-run is reported partial, never done, and the next run resumes
+# it from its checkpoint to the same curve as a run never stopped; a unit folder without a
+# valid manifest is partial and redone; the provenance attributes of a backbone do not change
+# what `apb adapt --backbone` does; a backbone whose provenance does not match the preset is
+# refused by name; the whole grid finishes and scripts/figures redraws the same document twice.
+#   reproduce_test.sh PATH_TO_APB
+set -euo pipefail
+apb="$(realpath "$1")"
+root="$(cd "$(dirname "$0")/../.." && pwd)"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+export APB_BIN="$apb" APB_COMMIT=test APB_NICE=0 APB_DATA="$root/data"
+repro=("$root/scripts/reproduce" --grid test --results "$work/results"
+       --backbones "$work/backbones" --work "$work/runs")
+fail() { echo "FAIL: $*"; exit 1; }
+state_of() {  # state_of UNIT: its state column in `status --units`
+  "${repro[@]}" status --units | awk -v u="$1" '$1 == u { print $2 }'
+}
+
+# 1. the backbone: meta-training unit, provenance attributes, adapt reads it unchanged
+"${repro[@]}" run --minutes 5 --only meta-train > "$work/run1.log"
+backbone="$work/backbones/test-cheetah-vel.h5"
+[[ "$(state_of meta-train/test-cheetah-vel)" == done ]] || fail "meta-training unit not done"
+/usr/bin/python3 - "$backbone" "$work/plain.h5" <<'PY'
+import shutil, sys
+import h5py
+shutil.copy(sys.argv[1], sys.argv[2])
+with h5py.File(sys.argv[2], "r+") as f:
+    names = [k for k in f.attrs if k.startswith("provenance_")]
+    assert {"provenance_command", "provenance_commit", "provenance_steps",
+            "provenance_meta_train", "provenance_curve_returns"} <= set(names), names
+    for k in names:
+        del f.attrs[k]
+PY
+adapt=(adapt --preset test-cheetah-vel --seeds 2 --seed 1 --explore param --steps 800)
+"$apb" "${adapt[@]}" --backbone "$backbone" --out "$work/with" > /dev/null 2>&1
+"$apb" "${adapt[@]}" --backbone "$work/plain.h5" --out "$work/without" > /dev/null 2>&1
+cmp "$work/with/curve.csv" "$work/without/curve.csv" || fail "provenance attributes changed adapt"
+echo "reproduce_test: apb adapt reads a backbone with provenance exactly as without"
+
+# 2. SIGKILL mid-run: partial, then resumed to the uninterrupted curve
+unit=test-cheetah-vel/scratch-param/seed1
+setsid "${repro[@]}" run --minutes 5 --only "$unit" > "$work/killed.log" 2>&1 &
+pid=$!
+for _ in $(seq 1000); do
+  [[ -f "$work/runs/$unit/checkpoint.h5" ]] && break
+  sleep 0.01
+done
+kill -KILL -- "-$pid" 2>/dev/null || true
+wait "$pid" 2>/dev/null || true
+[[ -f "$work/runs/$unit/checkpoint.h5" ]] || fail "no checkpoint was written for $unit"
+[[ -f "$work/results/$unit/done" ]] && fail "the unit finished before it could be killed"
+[[ "$(state_of "$unit")" == partial ]] || fail "a killed unit is not reported partial"
+"${repro[@]}" run --minutes 5 --only "$unit" > "$work/resumed.log"
+grep -q "resuming from" "$work/resumed.log" || fail "the killed unit was not resumed"
+[[ "$(state_of "$unit")" == done ]] || fail "the resumed unit is not done"
+"$apb" adapt --scratch --preset test-cheetah-vel --seeds 2 --seed 1 --explore param \
+  --checkpoint-every 200 --out "$work/direct" > /dev/null 2>&1
+cmp "$work/direct/curve.csv" "$work/results/$unit/curve.csv" || fail "resumed curve differs"
+grep -q '"killed_attempts": 1' "$work/results/$unit/unit.json" || fail "the kill is not recorded"
+echo "reproduce_test: killed unit reported partial, resumed, same curve as a run never stopped"
+
+# 3. a folder without a valid manifest is partial and redone
+rm "$work/results/$unit/done"
+[[ "$(state_of "$unit")" == partial ]] || fail "a folder without 'done' is not partial"
+"${repro[@]}" run --minutes 5 --only "$unit" > /dev/null
+echo tampered >> "$work/results/$unit/curve.csv"
+"${repro[@]}" status --units | grep -q "curve.csv does not match its checksum" ||
+  fail "a changed file is not named"
+"${repro[@]}" run --minutes 5 --only "$unit" > /dev/null
+cmp "$work/direct/curve.csv" "$work/results/$unit/curve.csv" || fail "the redone unit differs"
+echo "reproduce_test: units without a valid manifest are partial and redone"
+
+# 4. a backbone whose provenance does not match the preset is refused by name
+cp "$backbone" "$work/good.h5"
+/usr/bin/python3 - "$backbone" <<'PY'
+import sys
+import h5py
+with h5py.File(sys.argv[1], "r+") as f:
+    text = f.attrs["provenance_meta_train"]
+    text = text.decode() if isinstance(text, bytes) else text
+    f.attrs["provenance_meta_train"] = text.replace("steps = 400", "steps = 300")
+PY
+if "${repro[@]}" check-backbone "$backbone" --experiment test-cheetah-dir > "$work/bad.log" 2>&1
+then fail "a mismatching backbone was accepted"; fi
+grep -q "refused: .*test-cheetah-vel.h5.*steps = 300 in the backbone, 400 in the preset" \
+  "$work/bad.log" || { cat "$work/bad.log"; fail "the refusal does not name the key"; }
+"${repro[@]}" status --units > "$work/status.log"
+grep -q "meta-train/test-cheetah-vel *stale .*does not match preset" "$work/status.log" ||
+  fail "the meta-training unit of a changed backbone is not stale"
+grep -q "test-cheetah-dir/apb-param/seed2 *blocked .*backbone refused: " "$work/status.log" ||
+  fail "APB units of a refused backbone are not blocked"
+cp "$work/good.h5" "$backbone"
+echo "reproduce_test: a backbone that does not match its preset is refused by name"
+
+# 5. the rest of the grid, then the figures twice (same document)
+"${repro[@]}" run --minutes 5 > "$work/run-all.log"
+"${repro[@]}" status > "$work/status.log"
+grep -q "33 units: 31 done, 2 not implemented" "$work/status.log" || { cat "$work/status.log"; fail "grid"; }
+marker="$(grep -o '<!-- BEGIN scripts/figures[^>]*-->' "$root/scripts/figures")"
+printf '# t\n%s\n<!-- END scripts/figures -->\n' "$marker" > "$work/doc.md"
+figures=("$root/scripts/figures" --grid test --results "$work/results" --doc "$work/doc.md"
+         --figures "$work/fig")
+"${figures[@]}" > /dev/null
+cp "$work/doc.md" "$work/doc1.md"
+"${figures[@]}" --check || fail "a second scripts/figures gives another document"
+grep -q "The paper's claim .* 4 seeds: \*\*" "$work/doc.md" || fail "no verdict in the document"
+for f in repro_fig4.png repro_fig4_both.png repro_fig6.png repro_fig7.png repro_meta.png; do
+  [[ -s "$work/fig/$f" ]] || fail "figure $f not written"
+done
+echo "reproduce_test: passed"
