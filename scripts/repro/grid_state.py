@@ -3,8 +3,10 @@ finished unit's backbone or expert changed since, blocked while a unit it needs 
 its backbone is refused for the experiment's preset."""
 import os
 
+import numpy as np
+
 from . import backbones, rates, runner, store
-from .machine import sha256
+from .machine import cpu_model, gemm_kernel, sha256
 
 BASELINES = "the Figure 5 meta-RL baselines (apb.md §10) are not implemented yet"
 
@@ -79,8 +81,32 @@ def unit_states(ctx, units, hashes=None):
     return states
 
 
-def remaining_minutes(unit, state, rate_table, settings):
-    m = rates.minutes(unit, rate_table, settings)
-    if m is None or state.state not in ("missing", "partial", "blocked"):
+def cost_key(unit):
+    """Units that cost the same: one experiment, one kind, frozen or trainable backbone."""
+    flavour = "scratch" if unit.method == "scratch" else "frozen" if unit.kind == "adapt" else \
+        unit.method
+    return (unit.experiment.name, unit.kind, flavour)
+
+
+def observed_minutes(ctx, units, states):
+    """{cost_key: median wall minutes} of the finished units run on a machine like this one
+    (same CPU model, kernel and cores) without a killed attempt: better than the calibration."""
+    here = (cpu_model(), gemm_kernel(), os.cpu_count())
+    walls = {}
+    for u in units:
+        if states[u.id].state != "done":
+            continue
+        r = store.read_unit_json(ctx.results_dir(u))
+        if (r.get("cpu_model"), r.get("kernel"), r.get("cores")) == here and \
+                not r.get("killed_attempts") and r.get("wall_s"):
+            walls.setdefault(cost_key(u), []).append(r["wall_s"] / 60)
+    return {k: float(np.median(v)) for k, v in walls.items()}
+
+
+def remaining_minutes(unit, state, rate_table, settings, observed=None):
+    if state.state not in ("missing", "partial", "blocked"):
+        return None
+    m = (observed or {}).get(cost_key(unit)) or rates.minutes(unit, rate_table, settings)
+    if m is None:
         return None
     return round(m * (1 - state.progress), 1)

@@ -12,9 +12,10 @@ from . import commands, runner
 from .grid import EPISODE_STEPS
 from .machine import ReproError, cpu_model, gemm_kernel, load_average, machine_key
 
-META_UPDATES, ADAPT_UPDATES, TD3_UPDATES = 300, 200, 300
-BC_SHORT, BC_LONG = 50, 250
-COLLECT_TRANSITIONS = 2000
+META_UPDATES, ADAPT_UPDATES, TD3_UPDATES = 60, 50, 100
+START_STEPS = 300  # random steps before the first update (more than a minibatch)
+BC_SHORT, BC_LONG = 20, 100
+COLLECT_TRANSITIONS = 1000
 
 
 def path(results):
@@ -53,7 +54,7 @@ def calibrate_robot(ctx, exp, tmp):
     s, out, log = ctx.settings, {}, os.path.join(tmp, "calibration.log")
     preset = commands.preset_arg(exp)
     quick = ["--eval-episodes", "1", "--checkpoint-every", "0", "--threads", "0"]
-    n, start = s.meta_tasks, 1000
+    n, start = s.meta_tasks, START_STEPS
     t = _timing(ctx, ["meta-train", "--preset", preset, "--tasks", str(n), "--steps",
                       str(start + META_UPDATES), "--start-steps", str(start), "--eval-every",
                       str(10 ** 9), *quick, "--out", f"{tmp}/meta"], log)
@@ -94,6 +95,18 @@ def calibrate_robot(ctx, exp, tmp):
     return out
 
 
+def load_warning(results):
+    """A line on how loaded the machine was while it calibrated (rates scale with it)."""
+    robots = load(results)
+    loads = {r: float(v["load_before"].split()[0]) for r, v in robots.items()}
+    busy = {r: l for r, l in loads.items() if l > os.cpu_count()}
+    if not busy:
+        return "calibration measured on an unloaded machine" if loads else "no calibration"
+    return (f"calibration measured under load ({', '.join(f'{r} {l:g}' for r, l in busy.items())}"
+            f" on {os.cpu_count()} cores): those minutes are pessimistic; on a quiet machine run "
+            "`scripts/reproduce calibrate --force`")
+
+
 def calibrate(ctx, robots_needed, force=False):
     """Measures the robots not cached yet (all of `robots_needed` with force); returns all."""
     cached = {} if force else load(ctx.results)
@@ -121,7 +134,7 @@ def calibrate(ctx, robots_needed, force=False):
     return cached
 
 
-def _training_seconds(r, learners, steps, start, updates, eval_every, episodes):
+def _training_seconds(r, learners, steps, updates, eval_every, episodes):
     evals = steps // eval_every + 1
     return (learners * updates / r["updates_per_s"] + learners * steps / r["sim_steps_per_s"]
             + evals * episodes * learners * EPISODE_STEPS / r["eval_steps_per_s"])
@@ -136,19 +149,19 @@ def minutes(unit, rates, settings):
     if unit.kind == "meta":
         m = exp.meta
         steps, start = int(m["steps"]), int(m.get("start_steps", 0))
-        sec = _training_seconds(r["meta"], 1, steps, start, steps - start,
+        sec = _training_seconds(r["meta"], 1, steps, steps - start,
                                 int(m["eval_every"]), int(m["eval_episodes"]))
     elif unit.kind == "adapt":
         a = exp.adapt
         kind = "adapt_scratch" if unit.method == "scratch" else "adapt_frozen"
-        sec = _training_seconds(r[kind], settings.group_size, int(a["steps"]), 0,
+        sec = _training_seconds(r[kind], settings.group_size, int(a["steps"]),
                                 commands.adapt_updates(exp), int(a["eval_every"]),
                                 int(a["eval_episodes"]))
     elif unit.kind == "expert":
         e = list(settings.expert)
         steps, start = int(commands.flag_value(e, "--steps")), int(
             commands.flag_value(e, "--start-steps"))
-        sec = _training_seconds(r["expert"], 1, steps, start, steps - start,
+        sec = _training_seconds(r["expert"], 1, steps, steps - start,
                                 int(commands.flag_value(e, "--eval-every")),
                                 int(commands.flag_value(e, "--eval-episodes")))
     else:
