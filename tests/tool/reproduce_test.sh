@@ -67,8 +67,8 @@ rm "$work/results/$unit/done"
 [[ "$(state_of "$unit")" == partial ]] || fail "a folder without 'done' is not partial"
 "${repro[@]}" run --minutes 5 --only "$unit" > /dev/null
 echo tampered >> "$work/results/$unit/curve.csv"
-"${repro[@]}" status --units | grep -q "curve.csv does not match its checksum" ||
-  fail "a changed file is not named"
+"${repro[@]}" status --units > "$work/status.log"
+grep -q "curve.csv does not match its checksum" "$work/status.log" || fail "a changed file is not named"
 "${repro[@]}" run --minutes 5 --only "$unit" > /dev/null
 cmp "$work/direct/curve.csv" "$work/results/$unit/curve.csv" || fail "the redone unit differs"
 echo "reproduce_test: units without a valid manifest are partial and redone"
@@ -95,7 +95,43 @@ grep -q "test-cheetah-dir/apb-param/seed2 *blocked .*backbone refused: " "$work/
 cp "$work/good.h5" "$backbone"
 echo "reproduce_test: a backbone that does not match its preset is refused by name"
 
-# 5. the rest of the grid, then the figures twice (same document)
+# 5. a meta-training run made outside the grid, imported: the same backbone as the grid's own
+imp=("$root/scripts/reproduce" --grid test --results "$work/imp/results"
+     --backbones "$work/imp/backbones" --work "$work/imp/runs")
+meta=(meta-train --preset test-cheetah-vel --tasks 3 --seed 1)
+(cd "$work" && "$apb" "${meta[@]}" --out outside > outside.log 2>&1)
+head -n 3 "$work/outside.log" > "$work/cut.log"
+expect_refusal() {  # expect_refusal MESSAGE COMMAND...
+  local message="$1"; shift
+  if "$@" > "$work/bad.log" 2>&1; then fail "accepted: $*"; fi
+  grep -qF -- "$message" "$work/bad.log" || { cat "$work/bad.log"; fail "no '$message'"; }
+}
+expect_refusal "no 'final evaluation at step 400' line" "${imp[@]}" import-backbone \
+  "$work/outside" --experiment test-cheetah-dir --commit test --log "$work/cut.log"
+"${imp[@]}" import-backbone "$work/outside" --experiment test-cheetah-dir --commit test \
+  --log "$work/outside.log" > /dev/null
+expect_refusal "already a finished unit" "${imp[@]}" import-backbone "$work/outside" \
+  --experiment test-cheetah-dir --commit test --log "$work/outside.log"
+(cd "$work" && "$apb" "${meta[@]}" --set eval_episodes=2 --out other > other.log 2>&1)
+expect_refusal "it overrides the preset with --set" "${imp[@]}" import-backbone "$work/other" \
+  --experiment test-cheetah-vel --commit test --log "$work/other.log"
+/usr/bin/python3 - "$backbone" "$work/imp/backbones/test-cheetah-vel.h5" <<'PY'
+import sys
+import h5py
+import numpy as np
+a, b = (h5py.File(p, "r") for p in sys.argv[1:3])
+names = []
+a.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
+for n in names:
+    assert np.array_equal(a[n][()], b[n][()]), f"imported backbone differs in {n}"
+assert b.attrs["provenance_imported_from"], "no provenance_imported_from"
+PY
+"${imp[@]}" status --units --no-calibrate > "$work/status.log"
+grep -q "meta-train/test-cheetah-vel *done" "$work/status.log" ||
+  fail "the imported meta-training unit is not done"
+echo "reproduce_test: an outside run imports as the grid's unit; unfinished or changed runs are refused"
+
+# 6. the rest of the grid, then the figures twice (same document)
 "${repro[@]}" run --minutes 5 > "$work/run-all.log"
 "${repro[@]}" status > "$work/status.log"
 grep -q "33 units: 31 done, 2 not implemented" "$work/status.log" || { cat "$work/status.log"; fail "grid"; }
