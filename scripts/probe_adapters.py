@@ -22,9 +22,22 @@ import torch
 torch.set_num_threads(1)
 
 
+def first(f, *names):
+    """The first of `names` the checkpoint holds (the layout moved: `nn/...`, `trainer/...` in
+    Td3Trainer checkpoints; `learner/nn/...`, `loop/...` in OffPolicyLoop ones)."""
+    for n in names:
+        if n in f:
+            return n
+    return None
+
+
+def nn_root(f):
+    return first(f, "nn", "learner/nn")
+
+
 def tensors(f, entry, k):
     out = {}
-    for name, d in f[f"nn/{entry}/params"].items():
+    for name, d in f[f"{nn_root(f)}/{entry}/params"].items():
         out[name] = torch.tensor(np.asarray(d[k]), dtype=torch.float64)
     return out
 
@@ -102,12 +115,16 @@ def main():
     except OSError as e:
         sys.exit(f"probe_adapters: cannot read {a.checkpoint}: {e}")
     with f:
-        learners = f["nn/actor/params/g.weight"].shape[0]
-        layers = len([n for n in f["nn/actor/params"] if n.startswith("f.") and
+        root = nn_root(f)
+        if root is None:
+            sys.exit(f"probe_adapters: {a.checkpoint} holds no networks (not a run checkpoint)")
+        learners = f[f"{root}/actor/params/g.weight"].shape[0]
+        layers = len([n for n in f[f"{root}/actor/params"] if n.startswith("f.") and
                       n.endswith(".weight")])
-        critic_layers = len([n for n in f["nn/critic/params"] if n.startswith("q1.") and
+        critic_layers = len([n for n in f[f"{root}/critic/params"] if n.startswith("q1.") and
                              n.endswith(".weight")])
-        step = int(f["trainer/step"][0])
+        step = int(f[first(f, "trainer/step", "loop/step")][0])
+        sigma_name = first(f, "param_noise/sigma", "learner/param_noise_sigma")
         cols = ["|g(s)|", "|f|", "f spread", "gain f", "dead", "|pre|", "|a|", "a spread",
                 "dL/dWg", "dL/dWh", "|Wg|", "|Wh|", "Q"]
         print(f"# {a.checkpoint}: step {step}, {learners} learner(s), {a.rows} replay states "
@@ -120,12 +137,12 @@ def main():
             rows = rng.choice(len(obs), size=min(a.rows, len(obs)), replace=False)
             s = torch.tensor(obs[rows], dtype=torch.float64)
             actor, critic = tensors(f, "actor", k), tensors(f, "critic", k)
-            acting = tensors(f, "acting", k) if "nn/acting" in f else None
+            acting = tensors(f, "acting", k) if f"{root}/acting" in f else None
             m = measure(s, actor, critic, layers, critic_layers)
             noise = acting_gap = float("nan")
             clean = forward(s, actor, layers)[3]
-            if "param_noise/sigma" in f:  # the action change a fresh perturbation causes
-                sigma = float(f["param_noise/sigma"][k])
+            if sigma_name:  # the action change a fresh perturbation causes
+                sigma = float(f[sigma_name][k])
                 g = torch.Generator().manual_seed(200 + k)
                 noisy = {n: v + sigma * torch.randn(v.shape, generator=g, dtype=v.dtype)
                          if n[0] in "gh" else v for n, v in actor.items()}
@@ -134,8 +151,8 @@ def main():
                 acting_gap = rms(forward(s, acting, layers)[3] - clean)
             # Adam's last step on g's weights in units of the learning rate (bias-corrected
             # with the adapters' step counter, as nn::Adam does)
-            t = int(f["nn/actor/adam/step/adapters"][0])
-            mo = {n: np.asarray(f[f"nn/actor/adam/{n}/g.weight"][k], dtype=float)
+            t = int(f[f"{root}/actor/adam/step/adapters"][0])
+            mo = {n: np.asarray(f[f"{root}/actor/adam/{n}/g.weight"][k], dtype=float)
                   for n in ("m", "v")}
             m_hat, v_hat = mo["m"] / (1 - 0.9 ** t), mo["v"] / (1 - 0.999 ** t)
             adam_step = float(np.sqrt(np.mean((m_hat / (np.sqrt(v_hat) + 1e-8)) ** 2)))
