@@ -5,6 +5,7 @@ import datetime
 import json
 import os
 import re
+import shlex
 import shutil
 import signal
 import subprocess
@@ -37,7 +38,6 @@ def utc_now():
 
 
 def shell_line(args):
-    import shlex
     return " ".join(shlex.quote(a) for a in args)
 
 
@@ -103,6 +103,14 @@ def save_attempts(work, attempts):
     os.replace(os.path.join(work, "attempts.json.tmp"), os.path.join(work, "attempts.json"))
 
 
+def clear(work):
+    """Empties a work dir but for its record of attempts (the unit's wall time and kills)."""
+    keep = load_attempts(work)
+    shutil.rmtree(work)
+    os.makedirs(work)
+    save_attempts(work, keep)
+
+
 def attempt(ctx, work, args, log):
     """One apb process of a unit, recorded in WORK/attempts.json (a killed one keeps
     'wall_s': null)."""
@@ -129,19 +137,16 @@ def train(ctx, unit):
     if os.path.isdir(work) and not resumable:
         print(f"   {unit.id}: work dir {work} cannot be resumed (no checkpoint or another "
               "command): starting it again", flush=True)
-        keep = load_attempts(work)
-        shutil.rmtree(work)
-        os.makedirs(work)
-        save_attempts(work, keep)
+        clear(work)
     os.makedirs(work, exist_ok=True)
+    rc = None
     if resumable:
         print(f"   {unit.id}: resuming from {work}/checkpoint.h5", flush=True)
         rc = attempt(ctx, work, [args[0], "--resume", commands.rel(work)], log)
         if rc != 0:
             print(f"   {unit.id}: resume failed (exit {rc}, {log}): starting again", flush=True)
-            shutil.rmtree(work)
-            os.makedirs(work)
-    if not resumable or rc != 0:
+            clear(work)
+    if rc != 0:
         rc = attempt(ctx, work, args, log)
     final = last_line(log, "final evaluation at step")
     if rc != 0 or not final.startswith(f"final evaluation at step {steps}:"):
@@ -226,10 +231,7 @@ def run_bc(ctx, unit):
     marker = os.path.join(work, "inputs.sha256")
     if not (os.path.exists(marker) and read_text(marker).strip() == inputs and
             os.path.exists(os.path.join(work, "demos.h5"))):
-        keep = load_attempts(work)
-        shutil.rmtree(work)
-        os.makedirs(work)
-        save_attempts(work, keep)
+        clear(work)
         if attempt(ctx, work, commands.collect(unit, ctx.settings, work), log) != 0:
             raise ReproError(f"unit {unit.id}: apb collect failed; see {log}")
         with open(marker, "w") as f:

@@ -39,6 +39,9 @@ adapt=(adapt --preset test-cheetah-vel --seeds 2 --seed 1 --explore param --step
 "$apb" "${adapt[@]}" --backbone "$work/plain.h5" --out "$work/without" > /dev/null 2>&1
 cmp "$work/with/curve.csv" "$work/without/curve.csv" || fail "provenance attributes changed adapt"
 echo "reproduce_test: apb adapt reads a backbone with provenance exactly as without"
+# one unit alone, its meta-training done earlier (outside the --only selection)
+"${repro[@]}" run --minutes 5 --only test-cheetah-dir/apb-action/seed1 > "$work/one.log"
+[[ "$(state_of test-cheetah-dir/apb-action/seed1)" == done ]] || fail "--only UNIT did not run it"
 
 # 2. SIGKILL mid-run: partial, then resumed to the uninterrupted curve
 unit=test-cheetah-vel/scratch-param/seed1
