@@ -116,7 +116,8 @@ def attempt(ctx, work, args, log):
     'wall_s': null)."""
     attempts = load_attempts(work)
     attempts.append({"command": shell_line(["apb", *args]), "started": utc_now(),
-                     "load": load_average(), "wall_s": None, "exit": None})
+                     "commit": ctx.binary.commit, "load": load_average(), "wall_s": None,
+                     "exit": None})
     save_attempts(work, attempts)
     rc, wall = run_apb(ctx, args, log)
     attempts[-1].update(wall_s=round(wall, 1), exit=rc)
@@ -132,13 +133,17 @@ def train(ctx, unit):
         return
     args = commands.training_command(unit, ctx.settings, work)
     steps = commands.planned_steps(unit, ctx.settings)
-    resumable = (recorded_args(work) == args and
+    marker = os.path.join(work, "binary.sha256")  # a unit is the work of one binary
+    same_binary = os.path.exists(marker) and read_text(marker).strip() == ctx.binary.sha256
+    resumable = (recorded_args(work) == args and same_binary and
                  os.path.exists(os.path.join(work, "checkpoint.h5")))
     if os.path.isdir(work) and not resumable:
-        print(f"   {unit.id}: work dir {work} cannot be resumed (no checkpoint or another "
-              "command): starting it again", flush=True)
+        print(f"   {unit.id}: work dir {work} cannot be resumed (no checkpoint, another "
+              "command or another binary): starting it again", flush=True)
         clear(work)
     os.makedirs(work, exist_ok=True)
+    with open(marker, "w") as f:
+        f.write(ctx.binary.sha256 + "\n")
     rc = None
     if resumable:
         print(f"   {unit.id}: resuming from {work}/checkpoint.h5", flush=True)
@@ -225,9 +230,9 @@ def run_bc(ctx, unit):
     work = ctx.work_dir(unit)
     log = work + ".log"
     os.makedirs(work, exist_ok=True)
-    # the files this unit's seeds depend on: another expert or backbone starts it again
-    inputs = sha256(unit.expert_file) + (" " + sha256(unit.backbone) if unit.method == "apb"
-                                         else "")
+    # what this unit's seeds depend on: another binary, expert or backbone starts it again
+    inputs = " ".join([ctx.binary.sha256, sha256(unit.expert_file)] +
+                      ([sha256(unit.backbone)] if unit.method == "apb" else []))
     marker = os.path.join(work, "inputs.sha256")
     if not (os.path.exists(marker) and read_text(marker).strip() == inputs and
             os.path.exists(os.path.join(work, "demos.h5"))):
