@@ -3,3 +3,7 @@ foreach(cmd td3 sac)
   add_test(NAME tool_resume_${cmd}_test
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume_test.sh $<TARGET_FILE:apb> ${cmd})
 endforeach()
+add_test(NAME tool_reproduce_bookkeeping_test
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/reproduce_bookkeeping_test.py)
+add_test(NAME tool_reproduce_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/reproduce_test.sh $<TARGET_FILE:apb>)
