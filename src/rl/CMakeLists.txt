@@ -13,6 +13,7 @@ add_library(apb_rl STATIC
   off_policy_loop.cc
   off_policy_loop_checkpoint.cc
   on_policy_loop.cc
+  offline_loop.cc
   policy_file.cc
   adaptation.cc
   collect.cc
@@ -22,5 +23,6 @@ add_library(apb_rl STATIC
   algos/td3_learner.cc
   algos/sac.cc
   algos/vpg.cc
+  algos/bc.cc
 )
 target_link_libraries(apb_rl PUBLIC apb_common apb_nn apb_sim apb_storage TBB::tbb)

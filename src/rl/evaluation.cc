@@ -25,6 +25,9 @@ Evaluator::Evaluator(const std::string& family, const std::vector<double>& param
                      const sim::SimOptions& options)
     : protocol_(protocol), num_learners_(static_cast<int>(params.size())) {
   if (protocol_.episodes < 1) throw Error("evaluation: episodes must be >= 1");
+  if (protocol_.horizon < 0) throw Error("evaluation: horizon must be >= 0 (0: the family's)");
+  if (protocol_.horizon > 0 && protocol_.carry_context)
+    throw Error("evaluation: a horizon of its own needs side-by-side episodes");
   // side by side: learner k owns environments [k * episodes, (k + 1) * episodes)
   std::vector<double> env_params;
   const int per_learner = protocol_.carry_context ? 1 : protocol_.episodes;
@@ -35,6 +38,10 @@ Evaluator::Evaluator(const std::string& family, const std::vector<double>& param
                                                              .num_threads = num_threads,
                                                              .options = options});
   for (int e = 0; e < sim_->num_envs(); ++e) action_rng_.emplace_back(seed, kEvalActionStream + e);
+  if (protocol_.horizon > sim_->horizon()) {
+    throw Error("evaluation: horizon " + std::to_string(protocol_.horizon) + " exceeds " +
+                family + "'s " + std::to_string(sim_->horizon()) + " steps");
+  }
   obs_.setZero(sim_->num_envs(), sim_->obs_dim());
   next_obs_.setZero(sim_->num_envs(), sim_->obs_dim());
   actions_.setZero(sim_->num_envs(), sim_->act_dim());
@@ -56,17 +63,26 @@ void Evaluator::StepOnce(EvalPolicy& policy, int64_t rows_per_learner) {
                          Flat(next_obs_), ev.terminated(), ev.truncated()});
 }
 
-// Every environment runs one episode; all step until the last one ends.
+// Every environment runs one episode (cut at the protocol's horizon); all step until the last
+// one ends.
 void Evaluator::RunSideBySide(EvalPolicy& policy) {
   sim::BatchSim& ev = *sim_;
   std::vector<uint8_t> finished(ev.num_envs(), 0);
   int remaining = ev.num_envs();
-  while (remaining > 0) {
+  for (int t = 1; remaining > 0; ++t) {
     StepOnce(policy, protocol_.episodes);
+    const bool cut = t == protocol_.horizon;
     for (int e = 0; e < ev.num_envs(); ++e) {
-      if (finished[e] || !(ev.terminated()[e] || ev.truncated()[e])) continue;
+      if (finished[e]) continue;
+      // env e is episode e % k of learner e / k
+      if (ev.terminated()[e] || ev.truncated()[e]) {
+        episode_returns_[e] = ev.episode_return()[e];
+      } else if (cut) {
+        episode_returns_[e] = ev.current_return()[e];
+      } else {
+        continue;
+      }
       finished[e] = 1;
-      episode_returns_[e] = ev.episode_return()[e];  // env e is episode e % k of learner e / k
       --remaining;
     }
   }

@@ -29,6 +29,9 @@ struct EvalProtocol {
   int episodes = 5;  // per learner
   ActionMode mode = ActionMode::kDeterministic;
   bool carry_context = false;
+  // Episodes end after this many steps at most (0: the family's horizon); behaviour cloning
+  // evaluates at a horizon of its own (apb.md §7). Side by side only.
+  int horizon = 0;
 };
 
 // One lockstep step of a batch of environments, one row per environment.

@@ -82,6 +82,8 @@ class BatchSim {
   std::span<const float> final_obs() const { return final_obs_; }  // (num_envs x obs_dim), rows valid where an episode ended
   std::span<const double> episode_return() const { return ended_return_; }  // (num_envs), valid where an episode ended
   std::span<const int> episode_length() const { return ended_length_; }     // (num_envs), valid where an episode ended
+  // (num_envs) the undiscounted return of each environment's current episode so far
+  std::span<const double> current_return() const { return episode_sum_; }
 
   // Numerical blow-ups (MuJoCo bad qpos/qvel/qacc, contact or constraint buffer overflow, or a
   // non-finite observation) per environment since construction. Such an episode is ended as truncated, with reward 0 and

@@ -84,6 +84,30 @@ TEST(EvaluationTest, ConsecutiveEpisodesCarryTheContextAndResetItPerEvaluation) 
   EXPECT_GT(ev.episode_returns()[0], ev.episode_returns()[1]);  // a fresh context again
 }
 
+// A horizon of its own cuts every episode there: the returns of the first 20 steps.
+TEST(EvaluationTest, AShorterHorizonCutsTheEpisodes) {
+  Evaluator full("point-reach", kParams, {.episodes = 2}, 11, 1);
+  Evaluator cut("point-reach", kParams, {.episodes = 2, .horizon = 20}, 11, 1);
+  SwitchingPolicy policy;
+  full.Run(policy, 0);
+  cut.Run(policy, 0);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_GT(cut.episode_returns()[i], full.episode_returns()[i]) << i;  // rewards are < 0
+    EXPECT_LT(cut.episode_returns()[i], 0.0) << i;
+  }
+  // by hand: the same environments, 20 steps
+  sim::BatchSim sim({.family = "point-reach", .params = {0, 0, kParams[1], kParams[1]}, .seed = 11});
+  sim.Reset();
+  std::vector<float> push(4 * sim.act_dim(), 0.0f);
+  for (int e = 0; e < 4; ++e) push[e * sim.act_dim()] = 1.0f;
+  for (int t = 0; t < 20; ++t) sim.Step(push, 4, sim.act_dim());
+  for (int e = 0; e < 4; ++e) EXPECT_EQ(cut.episode_returns()[e], sim.current_return()[e]);
+  EXPECT_THROW(Evaluator("point-reach", kParams, {.episodes = 1, .horizon = 51}, 1, 1), Error);
+  EXPECT_THROW(
+      Evaluator("point-reach", kParams, {.episodes = 1, .carry_context = true, .horizon = 9}, 1, 1),
+      Error);
+}
+
 TEST(EvaluationTest, SampledActionsAreTheSameOnAnyThreadCount) {
   auto run = [](int threads, ActionMode mode) {
     Evaluator ev("point-reach", kParams, {.episodes = 2, .mode = mode}, 5, threads);

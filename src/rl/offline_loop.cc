@@ -1,0 +1,166 @@
+#include "rl/offline_loop.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+
+#include <oneapi/tbb/global_control.h>
+
+#include "common/atomic_file.h"
+#include "common/error.h"
+#include "common/rate_window.h"
+#include "rl/checkpoint_io.h"
+
+namespace apb::rl {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr uint64_t kEvalSeedSalt = 0x5eed'e7a1'0000'0003ULL;
+constexpr const char* kFormat = "apb-offline-checkpoint";
+constexpr int64_t kFormatVersion = 1;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+}  // namespace
+
+void OfflineConfig::Validate() const { ValidateFields(*this, "offline run"); }
+
+OfflineLoop::OfflineLoop(const OfflineConfig& config, std::unique_ptr<OfflineLearner> learner)
+    : config_(config), learner_(std::move(learner)) {
+  config_.Validate();
+  APB_CHECK(learner_ != nullptr);
+  evaluator_ = std::make_unique<Evaluator>(
+      config_.family, config_.params,
+      EvalProtocol{.episodes = config_.eval_episodes, .horizon = config_.eval_horizon},
+      config_.seed ^ kEvalSeedSalt, config_.num_threads);
+}
+
+OfflineLoop::~OfflineLoop() = default;
+
+EvalPoint OfflineLoop::Evaluate() { return evaluator_->Run(*learner_, updates_); }
+
+const std::vector<double>& OfflineLoop::last_episode_returns() const {
+  return evaluator_->episode_returns();
+}
+
+void OfflineLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
+                      const std::function<void(const EvalPoint&)>& on_eval,
+                      double progress_seconds) {
+  std::optional<tbb::global_control> thread_limit;
+  if (config_.num_threads > 0)
+    thread_limit.emplace(tbb::global_control::max_allowed_parallelism, config_.num_threads);
+  const auto t0 = Clock::now();
+  auto last_report = t0;
+  const int64_t start = updates_;
+  RateWindow rates(60.0);
+  rates.Add(0.0, {static_cast<double>(updates_)});
+  auto report = [&] {
+    const double secs = Seconds(t0);
+    const double rate = rates.Add(secs, {static_cast<double>(updates_)})[0];
+    const RunProgress p{updates_, config_.updates, secs, rate, 0.0,
+                        rate * static_cast<double>(config_.params.size()),
+                        losses_.empty() ? 0.0 : losses_.back(),
+                        curve_.empty() ? nullptr : &curve_.back()};
+    if (on_progress) on_progress(p);
+  };
+  auto evaluate = [&] {
+    const auto eval_start = Clock::now();
+    curve_.push_back(Evaluate());
+    eval_seconds_ += Seconds(eval_start);
+    if (on_eval) on_eval(curve_.back());
+  };
+  if (updates_ == 0) evaluate();
+  while (updates_ < config_.updates) {
+    losses_.push_back(learner_->Update());
+    ++updates_;
+    if (updates_ % config_.eval_every == 0 || updates_ == config_.updates) evaluate();
+    if (checkpoint_every_ > 0 && updates_ % checkpoint_every_ == 0 && checkpoint_hook_)
+      checkpoint_hook_();
+    if (Seconds(last_report) >= progress_seconds) {
+      last_report = Clock::now();
+      report();
+    }
+  }
+  if (checkpoint_every_ > 0 && updates_ > start && updates_ % checkpoint_every_ != 0 &&
+      checkpoint_hook_)
+    checkpoint_hook_();
+  report();
+}
+
+void OfflineLoop::SavePolicy(const std::string& path) const {
+  learner_->SavePolicy(path, config_.family, config_.params);
+}
+
+std::string OfflineLoop::TimingSummary() const {
+  char line[256];
+  std::snprintf(line, sizeof line, "learning %.2f s (%lld updates), evaluation %.2f s",
+                learner_->LearningSeconds(), static_cast<long long>(updates_), eval_seconds_);
+  return line;
+}
+
+// ---- checkpoints ----
+// Layout (format "apb-offline-checkpoint"; attributes run, identity, code_version):
+//   loop/updates (1); loop/losses (updates); loop/curve_steps (m), loop/curve_returns (m x n)
+//   eval/..., learner/...
+
+void OfflineLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
+  WriteAtomically(path, [&](const std::string& tmp) {
+    h5::File f = h5::File::Create(tmp);
+    f.WriteAttribute("/", "format", std::string(kFormat));
+    f.WriteAttribute("/", "format_version", kFormatVersion);
+    f.WriteAttribute("/", "run", run.description);
+    f.WriteAttribute("/", "identity", run.identity);
+    f.WriteAttribute("/", "code_version", std::string(APB_VERSION));
+    WriteVector(f, "loop/updates", std::vector<int64_t>{updates_});
+    WriteVector(f, "loop/losses", losses_);
+    std::vector<int64_t> curve_steps;
+    std::vector<double> curve_returns;
+    for (const EvalPoint& p : curve_) {
+      curve_steps.push_back(p.step);
+      curve_returns.insert(curve_returns.end(), p.returns.begin(), p.returns.end());
+    }
+    WriteVector(f, "loop/curve_steps", curve_steps);
+    WriteVector(f, "loop/curve_returns", curve_returns, {curve_.size(), config_.params.size()});
+    evaluator_->Save(f, "eval");
+    learner_->Save(f, "learner");
+  });
+}
+
+void OfflineLoop::LoadCheckpoint(const std::string& path, const RunDescription& run) {
+  if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
+  const h5::File f = h5::File::OpenReadOnly(path);
+  if (f.ReadStringAttribute("/", "format") != kFormat) f.Fail("/", "not an offline run checkpoint");
+  if (f.ReadIntAttribute("/", "format_version") != kFormatVersion)
+    f.Fail("/", "format_version differs from this build's " + std::to_string(kFormatVersion));
+  if (f.ReadStringAttribute("/", "identity") != run.identity)
+    f.Fail("/", "written by a different run configuration");
+  const int64_t updates = ReadVector<int64_t>(f, "loop/updates", {1})[0];
+  if (updates < 0) f.Fail("loop/updates", "negative (corrupt data)");
+  if (updates > config_.updates) {
+    f.Fail("loop/updates", "the checkpoint is at update " + std::to_string(updates) +
+                               ", past this run's budget of " + std::to_string(config_.updates));
+  }
+  auto losses = ReadVector<double>(f, "loop/losses", {static_cast<hsize_t>(updates)});
+  const hsize_t k = config_.params.size();
+  const h5::Shape curve_shape = f.DatasetShape("loop/curve_steps");
+  if (curve_shape.size() != 1) f.Fail("loop/curve_steps", "not a vector");
+  const hsize_t m = curve_shape[0];
+  const auto curve_steps = ReadVector<int64_t>(f, "loop/curve_steps", {m});
+  const auto curve_returns = ReadVector<double>(f, "loop/curve_returns", {m, k});
+  std::vector<EvalPoint> curve(m);
+  for (hsize_t i = 0; i < m; ++i) {
+    curve[i].step = curve_steps[i];
+    curve[i].returns.assign(curve_returns.begin() + i * k, curve_returns.begin() + (i + 1) * k);
+  }
+  learner_->Load(f, "learner");
+  evaluator_->Load(f, "eval");
+  updates_ = updates;
+  losses_ = std::move(losses);
+  curve_ = std::move(curve);
+}
+
+}  // namespace apb::rl
