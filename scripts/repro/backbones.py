@@ -58,7 +58,8 @@ def write(src, dst, provenance):
     with h5py.File(tmp, "r+") as f:
         for key, value in provenance.items():
             if isinstance(value, str):
-                f.attrs.create(PREFIX + key, value, dtype=h5py.string_dtype())
+                # a fixed-length string, the kind apb's own attribute reader reads
+                f.attrs[PREFIX + key] = np.bytes_(value.encode())
             else:
                 f.attrs[PREFIX + key] = value
     os.replace(tmp, dst)

@@ -5,11 +5,13 @@
 // normal init; blocks of n_traj episodes then n_updates updates; adapters reset every n
 // episodes; parameter or action noise. K seeds run in lockstep (--seeds).
 #include <memory>
+#include <sstream>
 #include <string>
 
 #include "common/error.h"
 #include "rl/adaptation.h"
 #include "rl/policy_file.h"
+#include "storage/hdf5.h"
 #include "rl/algos/td3_learner.h"
 #include "tool/commands.h"
 #include "tool/run_flags.h"
@@ -21,7 +23,7 @@ namespace {
 
 struct AdaptFlags {
   std::string preset, out, backbone, explore;
-  bool random_backbone = false, scratch = false;
+  bool random_backbone = false, scratch = false, any_backbone = false;
   TaskFlags task;
   double param_noise = 0.0, init_scale = 0.0;
   int reset_every = 0;
@@ -68,12 +70,48 @@ rl::Td3RunConfig ResolveConfig(const AdaptFlags& f, CLI::App* cmd) {
   return c;
 }
 
+// A backbone imported by scripts/reproduce carries its meta-training's [meta_train] section
+// (attribute provenance_meta_train) and step budget (provenance_steps). With --preset both
+// must match the preset's own, so that an experiment never adapts another's backbone.
+void CheckBackboneProvenance(const std::string& backbone, const std::string& preset_name) {
+  const h5::File f = h5::File::OpenReadOnly(backbone);
+  if (H5Aexists(f.id(), "provenance_meta_train") <= 0) return;  // a plain apb meta-train file
+  Preset stored = Preset::FromString(f.ReadStringAttribute("/", "provenance_meta_train"),
+                                     backbone + " (provenance_meta_train)");
+  Preset wanted = Preset::Load(preset_name);
+  rl::Td3RunConfig a, b;
+  ApplyPreset(stored, &a, "meta_train");
+  ApplyPreset(wanted, &b, "meta_train");
+  std::string why;
+  if (H5Aexists(f.id(), "provenance_steps") > 0)
+    a.loop.steps = f.ReadIntAttribute("/", "provenance_steps");
+  if (a.loop.steps != b.loop.steps) {
+    why = "steps = " + std::to_string(a.loop.steps) + " in the backbone, " +
+          std::to_string(b.loop.steps) + " in the preset";
+  }
+  const std::string ta = ConfigToToml(a, "", true), tb = ConfigToToml(b, "", true);
+  if (why.empty() && ta != tb) {
+    std::istringstream sa(ta), sb(tb);
+    for (std::string la, lb; std::getline(sa, la) && std::getline(sb, lb);) {
+      if (la == lb) continue;
+      why = "'" + la + "' in the backbone, '" + lb + "' in the preset";
+      break;
+    }
+  }
+  if (!why.empty()) {
+    throw Error("apb adapt: --backbone " + backbone + " was meta-trained for another experiment "
+                "than preset " + preset_name + " ([meta_train]: " + why +
+                "); --any-backbone adapts it anyway");
+  }
+}
+
 void Run(const AdaptFlags& f, CLI::App* cmd) {
   const int modes = !f.backbone.empty() + f.random_backbone + f.scratch;
   if (modes != 1)
     throw Error("apb adapt: give exactly one of --backbone FILE, --random-backbone, --scratch");
   rl::Td3RunConfig config = ResolveConfig(f, cmd);
   if (!f.backbone.empty()) {
+    if (!f.preset.empty() && !f.any_backbone) CheckBackboneProvenance(f.backbone, f.preset);
     const rl::LoadedPolicy meta = rl::LoadPolicy(f.backbone);  // its architecture
     config.learner.td3.hidden = meta.info.config.hidden;
   }
@@ -101,6 +139,8 @@ void RegisterAdapt(CLI::App& app) {
   cmd->add_option("--backbone", f->backbone, "backbone.h5 from apb meta-train");
   cmd->add_flag("--random-backbone", f->random_backbone, "frozen random backbone (APB random init)");
   cmd->add_flag("--scratch", f->scratch, "train everything from scratch (the TD3 baseline)");
+  cmd->add_flag("--any-backbone", f->any_backbone,
+                "adapt a backbone whose recorded meta-training differs from --preset's");
   cmd->add_option("--preset", f->preset, "preset name (data/presets) or TOML file; reads [adapt]");
   AddTaskFlags(cmd, &f->task);
   AddRunFlags(cmd, "seed", &f->run);

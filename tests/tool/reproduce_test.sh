@@ -39,6 +39,17 @@ adapt=(adapt --preset test-cheetah-vel --seeds 2 --seed 1 --explore param --step
 "$apb" "${adapt[@]}" --backbone "$work/plain.h5" --out "$work/without" > /dev/null 2>&1
 cmp "$work/with/curve.csv" "$work/without/curve.csv" || fail "provenance attributes changed adapt"
 echo "reproduce_test: apb adapt reads a backbone with provenance exactly as without"
+# apb adapt itself refuses a backbone meta-trained for another preset, by name
+sed 's/^steps = 400/steps = 500/' "$root/data/presets/test-cheetah-vel.toml" > "$work/other.toml"
+if "$apb" adapt --preset "$work/other.toml" --backbone "$backbone" --steps 400 \
+     --out "$work/mismatch" > "$work/mismatch.log" 2>&1; then
+  fail "apb adapt accepted a backbone of another preset"
+fi
+grep -q "meta-trained for another experiment than preset $work/other.toml (\[meta_train\]: steps = 400 in the backbone, 500 in the preset)" \
+  "$work/mismatch.log" || { cat "$work/mismatch.log"; fail "the refusal does not name the difference"; }
+"$apb" adapt --preset "$work/other.toml" --backbone "$backbone" --steps 400 --any-backbone \
+  --out "$work/mismatch" > /dev/null 2>&1 || fail "--any-backbone did not adapt it"
+echo "reproduce_test: apb adapt refuses a backbone of another preset unless --any-backbone"
 # one unit alone, its meta-training done earlier (outside the --only selection)
 "${repro[@]}" run --minutes 5 --only test-cheetah-dir/apb-action/seed1 > "$work/one.log"
 [[ "$(state_of test-cheetah-dir/apb-action/seed1)" == done ]] || fail "--only UNIT did not run it"
