@@ -6,7 +6,7 @@
 #include "common/error.h"
 #include "common/rng.h"
 #include "nn/adam.h"
-#include "nn/checkpoint.h"
+#include "storage/param_checkpoint.h"
 #include "sim/batch_sim.h"
 #include "rl/collect.h"
 #include "rl/policy_file.h"

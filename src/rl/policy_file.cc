@@ -5,7 +5,7 @@
 
 #include "common/atomic_file.h"
 #include "common/error.h"
-#include "nn/checkpoint.h"
+#include "storage/param_checkpoint.h"
 #include "storage/hdf5.h"
 
 namespace apb::rl {
@@ -37,9 +37,9 @@ std::vector<T> Split(const std::string& text, const h5::File& f, const std::stri
 
 void SavePolicy(const std::string& path, const nn::ApbPolicy& policy, const PolicyInfo& info) {
   nn::ParamSet& params = const_cast<nn::ParamSet&>(policy.params());  // only read
-  const nn::CheckpointEntry entries[] = {{"actor", &params, nullptr}};
+  const storage::CheckpointEntry entries[] = {{"actor", &params, nullptr}};
   WriteAtomically(path, [&](const std::string& tmp) {
-    nn::SaveCheckpoint(tmp, entries);
+    storage::SaveCheckpoint(tmp, entries);
     h5::File f = h5::File::OpenReadWrite(tmp);
     const nn::ApbPolicyConfig& c = policy.config();
     f.WriteAttribute("/", "policy_num_tasks", static_cast<int64_t>(c.num_tasks));
@@ -71,8 +71,8 @@ LoadedPolicy LoadPolicy(const std::string& path) {
     }
   }
   out.policy = std::make_unique<nn::ApbPolicy>(out.info.config);
-  const nn::CheckpointEntry entries[] = {{"actor", &out.policy->params(), nullptr}};
-  nn::LoadCheckpoint(path, entries);
+  const storage::CheckpointEntry entries[] = {{"actor", &out.policy->params(), nullptr}};
+  storage::LoadCheckpoint(path, entries);
   return out;
 }
 
@@ -97,8 +97,8 @@ void LoadBackboneInto(const std::string& path, int learner, nn::ApbPolicy* polic
     nn::ApbPolicyConfig one = policy->config();
     one.num_tasks = 1;
     owned = std::make_unique<nn::ApbPolicy>(one);
-    const nn::CheckpointEntry entries[] = {{"actor", &owned->params(), nullptr}};
-    nn::LoadCheckpoint(path, entries, {"backbone"});
+    const storage::CheckpointEntry entries[] = {{"actor", &owned->params(), nullptr}};
+    storage::LoadCheckpoint(path, entries, {"backbone"});
     src = owned.get();
   }
   nn::Mlp& from = src->f();

@@ -19,7 +19,7 @@
 
 #include "common/atomic_file.h"
 #include "common/error.h"
-#include "nn/checkpoint.h"
+#include "storage/param_checkpoint.h"
 #include "rl/td3_trainer.h"
 #include "storage/hdf5.h"
 
@@ -76,8 +76,8 @@ sim::BatchSimState ReadSim(const h5::File& f, const std::string& g, const sim::B
 }
 
 // The networks of a run with their Adam states; `acting` (the perturbed copy) may be null.
-std::vector<nn::CheckpointEntry> NetworkEntries(Td3& td3, nn::ApbPolicy* acting) {
-  std::vector<nn::CheckpointEntry> entries = {
+std::vector<storage::CheckpointEntry> NetworkEntries(Td3& td3, nn::ApbPolicy* acting) {
+  std::vector<storage::CheckpointEntry> entries = {
       {"nn/actor", &td3.actor().params(), &td3.actor_adam()},
       {"nn/actor_target", &td3.actor_target().params(), nullptr},
       {"nn/critic", &td3.critic().params(), &td3.critic_adam()},
@@ -117,7 +117,7 @@ void Td3Trainer::SaveCheckpoint(const std::string& path, const std::string& run)
     f.WriteAttribute("/", "format_version", kFormatVersion);
     f.WriteAttribute("/", "run", run);
     f.WriteAttribute("/", "code_version", std::string(APB_VERSION));
-    nn::WriteCheckpointEntries(f, NetworkEntries(*td3_, acting_.get()));
+    storage::WriteCheckpointEntries(f, NetworkEntries(*td3_, acting_.get()));
 
     WriteVector(f, "trainer/step", std::vector<int64_t>{step_});
     WriteVector(f, "trainer/updates", std::vector<int64_t>{updates_});
@@ -246,7 +246,7 @@ void Td3Trainer::LoadCheckpoint(const std::string& path, const std::string& run,
   }
 
   // then apply
-  nn::ReadCheckpointEntries(f, NetworkEntries(*td3_, acting_.get()));
+  storage::ReadCheckpointEntries(f, NetworkEntries(*td3_, acting_.get()));
   for (hsize_t k = 0; k < n; ++k) {
     Replay& r = replay[k];
     replay_->mutable_task(static_cast<int>(k))

@@ -7,5 +7,6 @@ add_library(apb_storage STATIC
   dataset_writer.cc
   dataset_reader.cc
   minari.cc
+  param_checkpoint.cc
 )
-target_link_libraries(apb_storage PUBLIC apb_common hdf5::hdf5)
+target_link_libraries(apb_storage PUBLIC apb_common apb_nn hdf5::hdf5)

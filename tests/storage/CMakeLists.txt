@@ -3,3 +3,4 @@ apb_add_test(storage_curve_file_test SOURCES curve_file_test.cc LIBS apb_storage
 apb_add_test(storage_dataset_test SOURCES dataset_test.cc LIBS apb_storage)
 apb_add_test(storage_minari_test SOURCES minari_test.cc LIBS apb_storage)
 apb_add_test(storage_state_sample_test SOURCES state_sample_test.cc LIBS apb_storage)
+apb_add_test(storage_param_checkpoint_test SOURCES param_checkpoint_test.cc LIBS apb_storage)

@@ -1,4 +1,4 @@
-#include "nn/checkpoint.h"
+#include "storage/param_checkpoint.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,7 @@
 #include "common/error.h"
 #include "storage/hdf5.h"
 
-namespace apb::nn {
+namespace apb::storage {
 namespace {
 
 h5::Shape ToShape(const std::vector<int64_t>& shape) {
@@ -25,7 +25,7 @@ struct Staged {
   std::vector<float> data;
 };
 
-void ReadTensor(const h5::File& file, const std::string& name, const TensorInfo& t, float* dst,
+void ReadTensor(const h5::File& file, const std::string& name, const nn::TensorInfo& t, float* dst,
                 bool check_finite, std::vector<Staged>& staged) {
   std::vector<float> data(t.size);
   file.Read<float>(name, ToShape(t.shape), std::span<float>(data));
@@ -38,8 +38,8 @@ void ReadTensor(const h5::File& file, const std::string& name, const TensorInfo&
 void StageEntry(const h5::File& file, const CheckpointEntry& e,
                 const std::vector<std::string>& groups, std::vector<Staged>& staged,
                 std::vector<std::pair<int, int64_t>>& steps) {
-  const ParamSet& p = *e.params;
-  for (const TensorInfo& t : p.tensors()) {
+  const nn::ParamSet& p = *e.params;
+  for (const nn::TensorInfo& t : p.tensors()) {
     if (!Selected(groups, p.groups()[t.group].name)) continue;
     ReadTensor(file, e.name + "/params/" + t.name, t, e.params->values().data() + t.offset,
                true, staged);
@@ -65,8 +65,8 @@ void StageEntry(const h5::File& file, const CheckpointEntry& e,
 void WriteCheckpointEntries(h5::File& file, std::span<const CheckpointEntry> entries) {
   for (const CheckpointEntry& e : entries) {
     if (e.params == nullptr) throw Error("checkpoint: entry '" + e.name + "' has no params");
-    const ParamSet& p = *e.params;
-    for (const TensorInfo& t : p.tensors()) {
+    const nn::ParamSet& p = *e.params;
+    for (const nn::TensorInfo& t : p.tensors()) {
       auto slab = [&](std::span<const float> s) { return s.subspan(t.offset, t.size); };
       file.Write<float>(e.name + "/params/" + t.name, slab(p.values()), ToShape(t.shape));
       if (e.adam == nullptr) continue;
@@ -121,4 +121,4 @@ void LoadCheckpoint(const std::string& path, std::span<const CheckpointEntry> en
   ReadCheckpointEntries(file, entries, groups);
 }
 
-}  // namespace apb::nn
+}  // namespace apb::storage

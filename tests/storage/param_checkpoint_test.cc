@@ -1,4 +1,4 @@
-#include "nn/checkpoint.h"
+#include "storage/param_checkpoint.h"
 
 #include <gtest/gtest.h>
 
@@ -8,10 +8,12 @@
 #include "nn/apb_policy.h"
 #include "nn/twin_critic.h"
 #include "storage/hdf5.h"
-#include "test_util.h"
+#include "nn/test_util.h"
 
-namespace apb::nn {
+namespace apb::storage {
 namespace {
+
+using namespace apb::nn;  // the parameter sets under test
 
 namespace fs = std::filesystem;
 
@@ -136,4 +138,4 @@ TEST_F(CheckpointTest, NotAnHdf5FileIsRejected) {
 }
 
 }  // namespace
-}  // namespace apb::nn
+}  // namespace apb::storage

@@ -20,15 +20,15 @@ namespace apb::h5 {
 class File;
 }
 
-namespace apb::nn {
+namespace apb::storage {
 
 inline constexpr int64_t kCheckpointFormatVersion = 1;
 inline constexpr const char* kCheckpointFormat = "apb-checkpoint";
 
 struct CheckpointEntry {
   std::string name;             // e.g. "actor", "critic", "actor_target"
-  ParamSet* params = nullptr;   // required
-  Adam* adam = nullptr;         // optional: its moments and step counts travel too
+  nn::ParamSet* params = nullptr;   // required
+  nn::Adam* adam = nullptr;         // optional: its moments and step counts travel too
 };
 
 // Writes `path` + ".tmp" and renames it to `path`, so a crash mid-write leaves any previous
@@ -47,4 +47,4 @@ void WriteCheckpointEntries(h5::File& file, std::span<const CheckpointEntry> ent
 void ReadCheckpointEntries(const h5::File& file, std::span<const CheckpointEntry> entries,
                            const std::vector<std::string>& groups = {});
 
-}  // namespace apb::nn
+}  // namespace apb::storage
