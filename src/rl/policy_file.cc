@@ -1,6 +1,7 @@
 #include "rl/policy_file.h"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 
 #include "common/atomic_file.h"
@@ -27,10 +28,47 @@ std::vector<T> Split(const std::string& text, const h5::File& f, const std::stri
   while (std::getline(s, item, ',')) {
     std::istringstream in(item);
     T v;
-    if (!(in >> v)) f.Fail("/", "attribute '" + attr + "' is not a list of numbers: " + text);
+    if (!(in >> v) || !(in >> std::ws).eof())
+      f.Fail("/", "attribute '" + attr + "' is not a list of numbers: " + text);
     out.push_back(v);
   }
   return out;
+}
+
+// Sizes read from the file, checked before a policy of that size is allocated: each within
+// limits, and all parameters (stored as float32) no more than the file can hold.
+void CheckSizes(const h5::File& f, const PolicyInfo& info) {
+  const nn::ApbPolicyConfig& c = info.config;
+  auto within = [&](int64_t v, int64_t hi, const char* attr) {
+    if (v < 1 || v > hi)
+      f.Fail("/", std::string("attribute '") + attr + "' = " + std::to_string(v) +
+                      " is outside 1.." + std::to_string(hi));
+  };
+  within(c.num_tasks, kMaxPolicyTasks, "policy_num_tasks");
+  within(c.obs_dim, kMaxPolicyWidth, "policy_obs_dim");
+  within(c.act_dim, kMaxPolicyWidth, "policy_act_dim");
+  within(static_cast<int64_t>(c.hidden.size()), kMaxPolicyLayers, "policy_hidden (layers)");
+  for (int64_t h : c.hidden) within(h, kMaxPolicyWidth, "policy_hidden");
+  if (info.params.size() != static_cast<size_t>(c.num_tasks))
+    f.Fail("/", "attribute 'task_params' has " + std::to_string(info.params.size()) +
+                    " values for " + std::to_string(c.num_tasks) + " tasks");
+  for (double p : info.params)
+    if (!std::isfinite(p)) f.Fail("/", "attribute 'task_params' holds a non-finite value");
+  std::vector<int64_t> dims = {c.obs_dim};
+  dims.insert(dims.end(), c.hidden.begin(), c.hidden.end());
+  dims.push_back(c.act_dim);
+  long double backbone = 0;
+  for (size_t l = 0; l + 1 < dims.size(); ++l) backbone += (dims[l] + 1.0L) * dims[l + 1];
+  const long double tasks = c.num_tasks;
+  const long double params =
+      backbone * (c.shared_backbone ? 1 : tasks) +
+      tasks * ((c.obs_dim + 1.0L) * c.obs_dim + (c.act_dim + 1.0L) * c.act_dim);
+  hsize_t file_size = 0;
+  H5Fget_filesize(f.id(), &file_size);
+  if (4 * params > file_size)
+    f.Fail("/", "the configuration needs " + std::to_string(static_cast<double>(params)) +
+                    " parameters, more than the file's " + std::to_string(file_size) +
+                    " bytes can hold (corrupt attributes)");
 }
 
 }  // namespace
@@ -39,8 +77,9 @@ void SavePolicy(const std::string& path, const nn::ApbPolicy& policy, const Poli
   nn::ParamSet& params = const_cast<nn::ParamSet&>(policy.params());  // only read
   const storage::CheckpointEntry entries[] = {{"actor", &params, nullptr}};
   WriteAtomically(path, [&](const std::string& tmp) {
-    storage::SaveCheckpoint(tmp, entries);
-    h5::File f = h5::File::OpenReadWrite(tmp);
+    h5::File f = h5::File::Create(tmp);
+    storage::WriteCheckpointHeader(f);
+    storage::WriteCheckpointEntries(f, entries);
     const nn::ApbPolicyConfig& c = policy.config();
     f.WriteAttribute("/", "policy_num_tasks", static_cast<int64_t>(c.num_tasks));
     f.WriteAttribute("/", "policy_obs_dim", c.obs_dim);
@@ -49,6 +88,7 @@ void SavePolicy(const std::string& path, const nn::ApbPolicy& policy, const Poli
     f.WriteAttribute("/", "policy_shared_backbone", static_cast<int64_t>(c.shared_backbone));
     f.WriteAttribute("/", "task_family", info.family);
     f.WriteAttribute("/", "task_params", Join(info.params));
+    f.Close();
   });
 }
 
@@ -57,13 +97,15 @@ LoadedPolicy LoadPolicy(const std::string& path) {
   {
     h5::File f = h5::File::OpenReadOnly(path);
     nn::ApbPolicyConfig& c = out.info.config;
-    c.num_tasks = static_cast<int>(f.ReadIntAttribute("/", "policy_num_tasks"));
+    const int64_t tasks = f.ReadIntAttribute("/", "policy_num_tasks");
+    c.num_tasks = tasks >= 1 && tasks <= kMaxPolicyTasks ? static_cast<int>(tasks) : 0;
     c.obs_dim = f.ReadIntAttribute("/", "policy_obs_dim");
     c.act_dim = f.ReadIntAttribute("/", "policy_act_dim");
     c.hidden = Split<int64_t>(f.ReadStringAttribute("/", "policy_hidden"), f, "policy_hidden");
     c.shared_backbone = f.ReadIntAttribute("/", "policy_shared_backbone") != 0;
     out.info.family = f.ReadStringAttribute("/", "task_family");
     out.info.params = Split<double>(f.ReadStringAttribute("/", "task_params"), f, "task_params");
+    CheckSizes(f, out.info);
     try {
       c.Validate();
     } catch (const Error& e) {

@@ -11,6 +11,11 @@
 
 namespace apb::rl {
 
+// Limits of the sizes a policy file may declare (LoadPolicy checks them before allocating).
+inline constexpr int64_t kMaxPolicyTasks = 1 << 16;
+inline constexpr int64_t kMaxPolicyWidth = 1 << 16;
+inline constexpr int64_t kMaxPolicyLayers = 16;
+
 struct PolicyInfo {
   nn::ApbPolicyConfig config;  // num_tasks, obs_dim, act_dim, hidden, shared_backbone
   std::string family;
@@ -24,7 +29,8 @@ struct LoadedPolicy {
   std::unique_ptr<nn::ApbPolicy> policy;
 };
 
-// Throws apb::Error naming the file and the missing or bad attribute/dataset.
+// Throws apb::Error naming the file and the missing or bad attribute/dataset; sizes are
+// checked against the limits above and the file's size before the policy is allocated.
 LoadedPolicy LoadPolicy(const std::string& path);
 
 // Copies a file's backbone into every task of `policy` (shared or one per task). The file is

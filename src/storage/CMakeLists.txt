@@ -2,6 +2,8 @@ add_library(apb_storage STATIC
   hdf5.cc
   hdf5_attribute.cc
   hdf5_append.cc
+  hdf5_integrity.cc
+  crc32c.cc
   curve_file.cc
   state_sample.cc
   dataset_writer.cc

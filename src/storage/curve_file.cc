@@ -1,11 +1,11 @@
 #include "storage/curve_file.h"
 
 #include <cstdio>
-#include <fstream>
 #include <sstream>
 
 #include "common/atomic_file.h"
 #include "common/error.h"
+#include "common/file_checks.h"
 #include "storage/hdf5.h"
 
 namespace apb::storage {
@@ -24,13 +24,7 @@ void CheckShape(const Curve& c) {
 }  // namespace
 
 void WriteTextFileAtomically(const std::string& path, const std::string& text) {
-  WriteAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp, std::ios::trunc);
-    if (!out) throw Error("cannot write " + tmp);
-    out << text;
-    out.flush();
-    if (!out) throw Error("write failed: " + tmp);
-  });
+  WriteAtomically(path, [&](const std::string& tmp) { WriteFileBytes(tmp, text); });
 }
 
 void WriteCurveCsv(const std::string& path, const Curve& curve) {
@@ -55,6 +49,7 @@ void WriteCurveHdf5(const std::string& path, const Curve& curve) {
     for (const auto& row : curve.returns) flat.insert(flat.end(), row.begin(), row.end());
     f.Write<double>("returns", flat, {e, n});
     for (const auto& [key, value] : curve.attributes) f.WriteAttribute("/", key, value);
+    f.Close();
   });
 }
 

@@ -10,6 +10,7 @@
 // the file and key in every error.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -23,6 +24,8 @@ namespace apb::storage {
 
 inline constexpr const char* kDatasetFormat = "apb-dataset";
 inline constexpr int64_t kDatasetFormatVersion = 1;
+// Largest obs_dim/act_dim a reader accepts (MuJoCo tasks have tens to hundreds).
+inline constexpr int64_t kMaxDatasetDim = 1 << 16;
 
 // Attributes on "/".
 struct DatasetInfo {
@@ -71,13 +74,15 @@ class DatasetWriter {
   ~DatasetWriter();
 
   // Adds `rows` transitions; obs, next_obs: (rows x obs_dim), action: (rows x act_dim),
-  // reward, terminal, timeout: (rows). Buffers a chunk's worth before writing.
+  // reward, terminal, timeout: (rows). Buffers a chunk's worth before writing. Throws naming
+  // the key for a non-finite observation, action or reward.
   void Add(std::span<const float> obs, std::span<const float> action,
            std::span<const float> reward, std::span<const float> next_obs,
            std::span<const uint8_t> terminal, std::span<const uint8_t> timeout, int64_t rows);
   // Writes buffered rows and flushes the partial file.
   void Flush();
-  // Flush, final counts, rename onto the final path. No Add afterwards.
+  // Flush, final counts, sync to disk, rename onto the final path. No Add afterwards. On a
+  // failure (a full disk) the partial file is removed and `path` is left as it was.
   void Close();
 
   int64_t size() const { return committed_ + buffered_; }
@@ -88,6 +93,7 @@ class DatasetWriter {
   DatasetWriter(std::string path, DatasetInfo info, h5::File file, int64_t chunk_rows);
   void OpenDatasets(bool create, const DatasetOptions& options);
   void WriteBuffered();
+  std::array<h5::AppendableDataset*, 7> Datasets();
 
   std::string path_, partial_;
   DatasetInfo info_;

@@ -1,6 +1,8 @@
-// ReadDataset: every key, dtype, shape and length checked against the attributes, every
-// dataset's filters against the `layout` attribute, and the episode starts against the
+// ReadDataset: every key, dtype, shape and length checked against the attributes (before
+// anything is allocated), every dataset's values against its CRC and its filters against the
+// `layout` attribute, real values for finiteness, and the episode starts against the
 // terminal/timeout flags; errors name the file and the key.
+#include <cmath>
 #include <vector>
 
 #include "common/error.h"
@@ -11,21 +13,13 @@ namespace {
 
 using h5::DType;
 
-// Reads `name` after checking its dtype and shape; out is resized to the element count.
-template <class T>
-void ReadChecked(const h5::File& f, const char* name, DType type, const h5::Shape& shape,
-                 std::vector<T>* out) {
-  const DType actual = h5::DatasetDType(f, name);
-  if (actual != type)
-    f.Fail(name, std::string("dtype ") + h5::DTypeName(actual) + ", expected " +
-                     h5::DTypeName(type));
-  const h5::Shape got = f.DatasetShape(name);
-  if (got != shape)
-    f.Fail(name, "shape " + h5::ShapeString(got) + ", expected " + h5::ShapeString(shape));
-  hsize_t n = 1;
-  for (hsize_t d : shape) n *= d;
-  out->resize(n);
-  h5::ReadRaw(f, name, type, out->data());
+// Observations, actions and rewards are real numbers; NaN or Inf in them is damage.
+void RequireFinite(const h5::File& f, const char* name, const std::vector<float>& v,
+                   int64_t cols) {
+  for (size_t i = 0; i < v.size(); ++i)
+    if (!std::isfinite(v[i]))
+      f.Fail(name, "row " + std::to_string(i / cols) + " holds " + std::to_string(v[i]) +
+                       " (not finite)");
 }
 
 void CheckEpisodeStarts(const h5::File& f, const Dataset& d) {
@@ -82,7 +76,11 @@ DatasetInfo ReadDatasetInfo(const h5::File& f) {
   info.code_version = f.ReadStringAttribute("/", "code_version");
   info.obs_dim = f.ReadIntAttribute("/", "obs_dim");
   info.act_dim = f.ReadIntAttribute("/", "act_dim");
-  if (info.obs_dim <= 0 || info.act_dim <= 0) f.Fail("/", "obs_dim/act_dim must be positive");
+  if (info.obs_dim <= 0 || info.act_dim <= 0 || info.obs_dim > kMaxDatasetDim ||
+      info.act_dim > kMaxDatasetDim)
+    f.Fail("/", "obs_dim/act_dim must be in 1.." + std::to_string(kMaxDatasetDim));
+  if (!std::isfinite(info.task_param)) f.Fail("/", "task_param is not finite");
+  if (info.horizon < 0) f.Fail("/", "negative horizon");
   return info;
 }
 
@@ -97,13 +95,17 @@ Dataset ReadDataset(const std::string& path) {
   if (n_attr < 0 || e_attr < 0) f.Fail("/", "negative num_transitions/num_episodes");
   const hsize_t n = static_cast<hsize_t>(n_attr), e = static_cast<hsize_t>(e_attr);
   const hsize_t ds = d.info.obs_dim, da = d.info.act_dim;
-  ReadChecked(f, "observations", DType::kFloat32, {n, ds}, &d.observations);
-  ReadChecked(f, "next_observations", DType::kFloat32, {n, ds}, &d.next_observations);
-  ReadChecked(f, "actions", DType::kFloat32, {n, da}, &d.actions);
-  ReadChecked(f, "rewards", DType::kFloat32, {n}, &d.rewards);
-  ReadChecked(f, "terminals", DType::kBool, {n}, &d.terminals);
-  ReadChecked(f, "timeouts", DType::kBool, {n}, &d.timeouts);
-  ReadChecked(f, "episode_starts", DType::kInt64, {e}, &d.episode_starts);
+  h5::ReadTyped(f, "observations", DType::kFloat32, {n, ds}, &d.observations);
+  h5::ReadTyped(f, "next_observations", DType::kFloat32, {n, ds}, &d.next_observations);
+  h5::ReadTyped(f, "actions", DType::kFloat32, {n, da}, &d.actions);
+  h5::ReadTyped(f, "rewards", DType::kFloat32, {n}, &d.rewards);
+  h5::ReadTyped(f, "terminals", DType::kBool, {n}, &d.terminals);
+  h5::ReadTyped(f, "timeouts", DType::kBool, {n}, &d.timeouts);
+  h5::ReadTyped(f, "episode_starts", DType::kInt64, {e}, &d.episode_starts);
+  RequireFinite(f, "observations", d.observations, d.info.obs_dim);
+  RequireFinite(f, "next_observations", d.next_observations, d.info.obs_dim);
+  RequireFinite(f, "actions", d.actions, d.info.act_dim);
+  RequireFinite(f, "rewards", d.rewards, 1);
   CheckEpisodeStarts(f, d);
   d.layout = CheckLayout(f);
   return d;

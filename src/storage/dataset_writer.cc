@@ -1,9 +1,13 @@
 // DatasetWriter: buffered appends to the extendible datasets of a partial file, renamed into
 // place on Close (see dataset.h for the crash-safety argument).
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
+#include <tuple>
 
 #include "common/error.h"
+#include "common/file_checks.h"
+#include "storage/crc32c.h"
 #include "storage/dataset.h"
 
 namespace apb::storage {
@@ -20,6 +24,20 @@ void WriteInfo(const DatasetInfo& info, h5::File& f) {
   f.WriteAttribute("/", "code_version", info.code_version);
   f.WriteAttribute("/", "obs_dim", info.obs_dim);
   f.WriteAttribute("/", "act_dim", info.act_dim);
+}
+
+// The first row of (rows x cols) `v` with a non-finite value, or -1.
+int64_t FirstNonFiniteRow(std::span<const float> v, int64_t cols) {
+  for (size_t i = 0; i < v.size(); ++i)
+    if (!std::isfinite(v[i])) return static_cast<int64_t>(i) / cols;
+  return -1;
+}
+
+// Refuses a special file or symbolic link under the final or the partial name; removes a
+// stale partial file.
+void PrepareTarget(const std::string& path, const std::string& partial) {
+  RequireReplaceable(path, "dataset");
+  if (RequireReplaceable(partial, "dataset")) std::filesystem::remove(partial);
 }
 
 }  // namespace
@@ -98,6 +116,7 @@ std::unique_ptr<DatasetWriter> DatasetWriter::Create(const std::string& path,
     throw Error("dataset: " + path + ": chunk_rows must be >= 1");
   if (options.append.shuffle && options.append.deflate_level == 0)
     throw Error("dataset: " + path + ": shuffle without gzip is not a layout");
+  PrepareTarget(path, path + ".partial");
   h5::File f = h5::File::Create(path + ".partial");
   WriteInfo(info, f);
   f.WriteAttribute("/", "layout", options.Layout());
@@ -113,6 +132,7 @@ std::unique_ptr<DatasetWriter> DatasetWriter::Create(const std::string& path,
 std::unique_ptr<DatasetWriter> DatasetWriter::Append(const std::string& path) {
   const Dataset old = ReadDataset(path);  // validates everything before we touch it
   const std::string partial = path + ".partial";
+  PrepareTarget(path, partial);
   std::error_code ec;
   std::filesystem::copy_file(path, partial, std::filesystem::copy_options::overwrite_existing,
                              ec);
@@ -124,6 +144,16 @@ std::unique_ptr<DatasetWriter> DatasetWriter::Append(const std::string& path) {
       std::max<int64_t>(1, h5::DatasetFilters(f, "observations").chunk_rows);
   std::unique_ptr<DatasetWriter> w(new DatasetWriter(path, old.info, std::move(f), chunk_rows));
   w->OpenDatasets(false, {});
+  // the CRCs continue from the old rows (verified by ReadDataset, or computed here for a file
+  // of an earlier apb that stored none)
+  auto crc = [](const auto& v) { return Crc32c(0, v.data(), v.size() * sizeof(v[0])); };
+  w->obs_ds_.set_crc(crc(old.observations));
+  w->next_obs_ds_.set_crc(crc(old.next_observations));
+  w->action_ds_.set_crc(crc(old.actions));
+  w->reward_ds_.set_crc(crc(old.rewards));
+  w->terminal_ds_.set_crc(crc(old.terminals));
+  w->timeout_ds_.set_crc(crc(old.timeouts));
+  w->starts_ds_.set_crc(crc(old.episode_starts));
   w->committed_ = old.size();
   w->episodes_ = static_cast<int64_t>(old.episode_starts.size());
   w->episode_open_ = old.size() > 0 && !old.terminals.back() && !old.timeouts.back();
@@ -144,6 +174,13 @@ void DatasetWriter::Add(std::span<const float> obs, std::span<const float> actio
       static_cast<int64_t>(timeout.size()) != rows)
     throw Error("dataset: " + path_ + ": Add with buffers that do not match " +
                 std::to_string(rows) + " rows");
+  for (const auto& [name, v, cols] : {std::tuple{"observations", obs, ds},
+                                      std::tuple{"next_observations", next_obs, ds},
+                                      std::tuple{"actions", action, da},
+                                      std::tuple{"rewards", reward, int64_t{1}}})
+    if (const int64_t r = FirstNonFiniteRow(v, cols); r >= 0)
+      throw Error("dataset: " + path_ + ": '" + name + "' of added row " + std::to_string(r) +
+                  " is not finite");
   for (int64_t done = 0; done < rows;) {
     const int64_t n = std::min(rows - done, chunk_rows_ - buffered_);
     obs_.insert(obs_.end(), obs.data() + done * ds, obs.data() + (done + n) * ds);
@@ -186,21 +223,35 @@ void DatasetWriter::Flush() {
   WriteBuffered();
   h5::SetIntAttribute(file_, "/", "num_transitions", committed_);
   h5::SetIntAttribute(file_, "/", "num_episodes", episodes_);
+  for (h5::AppendableDataset* d : Datasets()) d->WriteChecksum();
+  if (!file_.checksummed()) h5::SetStringAttribute(file_, "/", "integrity", "crc32c");
   h5::Flush(file_);
+}
+
+std::array<h5::AppendableDataset*, 7> DatasetWriter::Datasets() {
+  return {&obs_ds_, &next_obs_ds_, &action_ds_, &reward_ds_, &terminal_ds_, &timeout_ds_,
+          &starts_ds_};
 }
 
 void DatasetWriter::Close() {
   if (closed_) return;
-  Flush();
-  h5::SetIntAttribute(file_, "/", "complete", 1);
-  for (h5::AppendableDataset* d : {&obs_ds_, &next_obs_ds_, &action_ds_, &reward_ds_,
-                                   &terminal_ds_, &timeout_ds_, &starts_ds_})
-    *d = h5::AppendableDataset();
-  { h5::File done = std::move(file_); }  // closes the file before the rename
   closed_ = true;
+  try {
+    Flush();
+    h5::SetIntAttribute(file_, "/", "complete", 1);
+    for (h5::AppendableDataset* d : Datasets()) d->Close();
+    file_.Close();  // flushed, synced and closed before the rename, each step checked
+  } catch (...) {
+    // a full disk: drop the partial file (it frees the space); `path` keeps its old content
+    { h5::File quiet = std::move(file_); }
+    std::error_code ignored;
+    std::filesystem::remove(partial_, ignored);
+    throw;
+  }
   std::error_code ec;
   std::filesystem::rename(partial_, path_, ec);
   if (ec) throw Error("dataset: cannot rename " + partial_ + " to " + path_ + ": " + ec.message());
+  SyncParentDirectory(path_);
 }
 
 void WriteDataset(const std::string& path, const Dataset& d, const DatasetOptions& options) {

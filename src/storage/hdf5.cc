@@ -1,30 +1,18 @@
 #include "storage/hdf5.h"
 
-#include <algorithm>
-#include <filesystem>
+#include <unistd.h>
 
+#include <algorithm>
+#include <cstdio>
+
+#include "common/atomic_file.h"
 #include "common/error.h"
+#include "common/file_checks.h"
+#include "storage/crc32c.h"
+#include "storage/hdf5_integrity.h"
 
 namespace apb::h5 {
 namespace {
-
-// HDF5 prints its error stack to stderr by default; we report through apb::Error instead.
-void SilenceHdf5() {
-  static const bool silenced = [] {
-    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-    return true;
-  }();
-  (void)silenced;
-}
-
-template <class T>
-hid_t NativeType();
-template <> hid_t NativeType<float>() { return H5T_NATIVE_FLOAT; }
-template <> hid_t NativeType<double>() { return H5T_NATIVE_DOUBLE; }
-template <> hid_t NativeType<int32_t>() { return H5T_NATIVE_INT32; }
-template <> hid_t NativeType<int64_t>() { return H5T_NATIVE_INT64; }
-template <> hid_t NativeType<uint8_t>() { return H5T_NATIVE_UINT8; }
-template <> hid_t NativeType<uint64_t>() { return H5T_NATIVE_UINT64; }
 
 hsize_t Count(const Shape& shape) {
   hsize_t n = 1;
@@ -32,14 +20,40 @@ hsize_t Count(const Shape& shape) {
   return n;
 }
 
-// Chunks of whole leading-dimension slices, at most about 1 MiB each.
-Shape ChunkShape(const Shape& shape, size_t elem_bytes) {
-  Shape chunk = shape;
-  if (chunk.empty()) return chunk;
-  const hsize_t row = std::max<hsize_t>(1, Count(shape) / std::max<hsize_t>(1, shape[0]));
-  const hsize_t rows = std::max<hsize_t>(1, (hsize_t{1} << 20) / (row * elem_bytes));
-  chunk[0] = std::max<hsize_t>(1, std::min(shape[0], rows));
-  return chunk;
+template <class T>
+hid_t MemType();
+template <> hid_t MemType<float>() { return H5T_NATIVE_FLOAT; }
+template <> hid_t MemType<double>() { return H5T_NATIVE_DOUBLE; }
+template <> hid_t MemType<int32_t>() { return H5T_NATIVE_INT32; }
+template <> hid_t MemType<int64_t>() { return H5T_NATIVE_INT64; }
+template <> hid_t MemType<uint8_t>() { return H5T_NATIVE_UINT8; }
+template <> hid_t MemType<uint64_t>() { return H5T_NATIVE_UINT64; }
+
+// What apb stores for T: the little-endian standard types (the native ones on x86-64).
+template <class T>
+hid_t FileType();
+template <> hid_t FileType<float>() { return H5T_IEEE_F32LE; }
+template <> hid_t FileType<double>() { return H5T_IEEE_F64LE; }
+template <> hid_t FileType<int32_t>() { return H5T_STD_I32LE; }
+template <> hid_t FileType<int64_t>() { return H5T_STD_I64LE; }
+template <> hid_t FileType<uint8_t>() { return H5T_STD_U8LE; }
+template <> hid_t FileType<uint64_t>() { return H5T_STD_U64LE; }
+
+template <class T>
+const char* TypeName();
+template <> const char* TypeName<float>() { return "float32"; }
+template <> const char* TypeName<double>() { return "float64"; }
+template <> const char* TypeName<int32_t>() { return "int32"; }
+template <> const char* TypeName<int64_t>() { return "int64"; }
+template <> const char* TypeName<uint8_t>() { return "uint8"; }
+template <> const char* TypeName<uint64_t>() { return "uint64"; }
+
+// The 1.10 file format: checksummed object headers, chunk indexes and superblock.
+Id CreateAccessList() {
+  Id fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  if (!fapl.valid() || H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V110, H5F_LIBVER_LATEST) < 0)
+    throw Error("hdf5: cannot set up the file format");
+  return fapl;
 }
 
 }  // namespace
@@ -63,32 +77,89 @@ Id& Id::operator=(Id&& o) noexcept {
   return *this;
 }
 
-void Id::Reset() {
-  if (id_ >= 0 && closer_ != nullptr) closer_(id_);
+bool Id::Close() {
+  const bool ok = id_ < 0 || closer_ == nullptr || closer_(id_) >= 0;
   id_ = H5I_INVALID_HID;
+  return ok;
+}
+
+File::File(std::string path, Id id, bool writable)
+    : path_(std::move(path)), id_(std::move(id)), writable_(writable) {}
+
+File& File::operator=(File&& o) noexcept {
+  if (this != &o) {
+    CloseInDestructor();
+    path_ = std::move(o.path_);
+    id_ = std::move(o.id_);
+    writable_ = o.writable_;
+    checksummed_ = o.checksummed_;
+  }
+  return *this;
+}
+
+File::~File() { CloseInDestructor(); }
+
+void File::CloseInDestructor() noexcept {
+  if (!id_.valid()) return;
+  if (!writable_) {
+    id_.Reset();
+    return;
+  }
+  if (!id_.Close()) {
+    std::fprintf(stderr, "apb: hdf5: %s: closing the file failed (disk full?)\n", path_.c_str());
+    CloseFailures::Report(path_, "H5Fclose failed (disk full?)");
+  }
+}
+
+void File::Close() {
+  if (!id_.valid()) return;
+  if (writable_) {
+    if (H5Fflush(id(), H5F_SCOPE_LOCAL) < 0) {
+      id_.Close();  // what it can; the caller removes the file
+      Fail("/", "write failed (disk full?)");
+    }
+    int* fd = nullptr;
+    if (H5Fget_vfd_handle(id(), H5P_DEFAULT, reinterpret_cast<void**>(&fd)) >= 0 && fd &&
+        ::fsync(*fd) != 0) {
+      id_.Close();
+      Fail("/", "cannot sync the file to disk");
+    }
+  }
+  if (!id_.Close()) Fail("/", "closing the file failed (disk full?)");
 }
 
 File File::Create(const std::string& path) {
-  SilenceHdf5();
-  hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  SetUpHdf5();
+  if (RequireReplaceable(path, "hdf5")) std::remove(path.c_str());
+  Id fapl = CreateAccessList();
+  hid_t id = H5Fcreate(path.c_str(), H5F_ACC_EXCL, H5P_DEFAULT, fapl.get());
   if (id < 0) throw Error("hdf5: " + path + ": cannot create file");
-  return File(path, Id(id, H5Fclose));
+  File f(path, Id(id, H5Fclose), true);
+  f.WriteAttribute("/", "integrity", std::string(kIntegrity));
+  f.checksummed_ = true;
+  return f;
 }
 
 File File::OpenReadOnly(const std::string& path) {
-  SilenceHdf5();
-  if (!std::filesystem::exists(path)) throw Error("hdf5: " + path + ": no such file");
+  SetUpHdf5();
+  RequireRegularFile(path, "hdf5");
+  ProbeIfUnchecked(path);
   hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (id < 0) throw Error("hdf5: " + path + ": cannot open (not an HDF5 file, or corrupt)");
-  return File(path, Id(id, H5Fclose));
+  File f(path, Id(id, H5Fclose), false);
+  f.checksummed_ = ReadsAsChecksummed(f);
+  return f;
 }
 
 File File::OpenReadWrite(const std::string& path) {
-  SilenceHdf5();
-  if (!std::filesystem::exists(path)) throw Error("hdf5: " + path + ": no such file");
+  SetUpHdf5();
+  RequireRegularFile(path, "hdf5");
+  ProbeIfUnchecked(path);
   hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
   if (id < 0) throw Error("hdf5: " + path + ": cannot open for writing");
-  return File(path, Id(id, H5Fclose));
+  File f(path, Id(id, H5Fclose), true);
+  f.checksummed_ = ReadsAsChecksummed(f);
+  return f;
 }
 
 void File::Fail(const std::string& name, const std::string& what) const {
@@ -115,7 +186,7 @@ void File::CreateParents(const std::string& name) {
     const std::string prefix = name.substr(0, slash);
     if (H5Lexists(id(), prefix.c_str(), H5P_DEFAULT) > 0) continue;
     Id group(H5Gcreate2(id(), prefix.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
-    if (!group.valid()) Fail(prefix, "cannot create group");
+    if (!group.valid() || !group.Close()) Fail(prefix, "cannot create group");
   }
 }
 
@@ -128,12 +199,7 @@ Id File::OpenDataset(const std::string& name) const {
 
 Shape File::DatasetShape(const std::string& name) const {
   Id ds = OpenDataset(name);
-  Id space(H5Dget_space(ds.get()), H5Sclose);
-  const int rank = space.valid() ? H5Sget_simple_extent_ndims(space.get()) : -1;
-  if (rank < 0) Fail(name, "cannot read the dataset's shape");
-  Shape shape(rank);
-  H5Sget_simple_extent_dims(space.get(), shape.data(), nullptr);
-  return shape;
+  return h5::DatasetShape(*this, name, ds.get());
 }
 
 template <class T>
@@ -144,41 +210,45 @@ void File::Write(const std::string& name, std::span<const T> data, const Shape& 
   }
   CreateParents(name);
   Id space(H5Screate_simple(static_cast<int>(shape.size()), shape.data(), nullptr), H5Sclose);
-  Id plist(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
-  if (Count(shape) > 0 && !shape.empty()) {
-    const Shape chunk = ChunkShape(shape, sizeof(T));
-    H5Pset_chunk(plist.get(), static_cast<int>(chunk.size()), chunk.data());
-    H5Pset_fletcher32(plist.get());
-  }
-  Id ds(H5Dcreate2(id(), name.c_str(), NativeType<T>(), space.get(), H5P_DEFAULT, plist.get(),
+  Id ds(H5Dcreate2(id(), name.c_str(), FileType<T>(), space.get(), H5P_DEFAULT, H5P_DEFAULT,
                    H5P_DEFAULT),
         H5Dclose);
   if (!ds.valid()) Fail(name, "cannot create dataset (exists already?)");
-  if (Count(shape) > 0 &&
-      H5Dwrite(ds.get(), NativeType<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0) {
-    Fail(name, "write failed");
+  if (!data.empty() &&
+      H5Dwrite(ds.get(), MemType<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0) {
+    Fail(name, "write failed (disk full?)");
   }
+  WriteChecksum(*this, name, ds.get(), storage::Crc32c(0, data.data(), data.size_bytes()));
+  if (!ds.Close()) Fail(name, "write failed when closing the dataset (disk full?)");
 }
 
 template <class T>
 void File::Read(const std::string& name, const Shape& shape, std::span<T> out) const {
-  const Shape actual = DatasetShape(name);
+  Id ds = OpenDataset(name);
+  const Shape actual = h5::DatasetShape(*this, name, ds.get());
   if (actual != shape) {
     Fail(name, "shape " + ShapeString(actual) + ", expected " + ShapeString(shape));
   }
   if (out.size() != Count(shape)) Fail(name, "output buffer size does not match the shape");
-  Id ds = OpenDataset(name);
-  if (Count(shape) > 0 &&
-      H5Dread(ds.get(), NativeType<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) {
-    Fail(name, "read failed (checksum mismatch or corrupt data)");
-  }
+  RequireType(*this, name, ds.get(), FileType<T>(), TypeName<T>());
+  RequireStorage(*this, name, ds.get(), out.size(), sizeof(T));
+  ReadVerified(*this, name, ds.get(), MemType<T>(), out.data(), out.size_bytes());
 }
 
 template <class T>
 std::vector<T> File::ReadAll(const std::string& name, Shape* shape) const {
-  Shape actual = DatasetShape(name);
-  std::vector<T> out(Count(actual));
-  Read<T>(name, actual, std::span<T>(out));
+  Id ds = OpenDataset(name);
+  Shape actual = h5::DatasetShape(*this, name, ds.get());
+  const hsize_t n = Count(actual);
+  RequireType(*this, name, ds.get(), FileType<T>(), TypeName<T>());
+  RequireStorage(*this, name, ds.get(), n, sizeof(T));  // before allocating
+  std::vector<T> out;
+  try {
+    out.resize(n);
+  } catch (const std::bad_alloc&) {
+    Fail(name, "cannot allocate memory for " + ShapeString(actual) + " values");
+  }
+  ReadVerified(*this, name, ds.get(), MemType<T>(), out.data(), n * sizeof(T));
   if (shape != nullptr) *shape = std::move(actual);
   return out;
 }

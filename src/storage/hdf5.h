@@ -1,6 +1,14 @@
 // The project's one place for HDF5: RAII handles and typed, shape-checked dataset and attribute
 // helpers over the C API. Every failure throws apb::Error naming the file and the dataset.
-// Datasets are written chunked with a Fletcher-32 checksum, so corrupt bytes fail on read.
+//
+// Integrity (docs/datasets.md): files are written in the HDF5 1.10 format, whose object
+// headers, chunk indexes and superblock carry checksums that HDF5 verifies before decoding
+// them, and every dataset carries the CRC-32C of its values (attribute `crc32c`; the root
+// attribute `integrity` = "crc32c" says that all of them do). Readers require the stored type
+// to be exactly the one asked for (no conversion), every chunk to be present and the storage
+// to hold the declared extent before they allocate, and the CRC to match after reading.
+// Files written by earlier apb versions (1.8 format, no CRCs) are still read; HDF5 decodes
+// their unchecked metadata in a child process first, since libhdf5 1.10.8 can crash on it.
 #pragma once
 
 #include <hdf5.h>
@@ -29,7 +37,11 @@ class Id {
   ~Id() { Reset(); }
   hid_t get() const { return id_; }
   bool valid() const { return id_ >= 0; }
-  void Reset();
+  // Closes and returns whether the closer succeeded (the id is released either way). A dataset
+  // flushes its cached chunks here, so writers must call it and check.
+  bool Close();
+  // Closes ignoring the result: only for handles that wrote nothing, and destructors.
+  void Reset() { Close(); }
 
  private:
   hid_t id_ = H5I_INVALID_HID;
@@ -38,25 +50,39 @@ class Id {
 
 class File {
  public:
-  static File Create(const std::string& path);        // truncates an existing file
+  // Refuses a `path` that is a symbolic link or not a regular file; truncates a regular one.
+  static File Create(const std::string& path);
+  // Both refuse anything but a regular file (a FIFO would block, a device never end).
   static File OpenReadOnly(const std::string& path);
   static File OpenReadWrite(const std::string& path);
+  File(File&&) noexcept = default;
+  File& operator=(File&& o) noexcept;
+  // A writable file not closed with Close() is closed here; a failure is printed and reported
+  // to CloseFailures (common/atomic_file.h), so WriteAtomically does not rename the file.
+  ~File();
+
+  // Writes everything cached, syncs the file to disk and closes it, checking each step (a full
+  // disk fails here, naming the file). Read-only files are just closed. No use afterwards.
+  void Close();
 
   const std::string& path() const { return path_; }
   hid_t id() const { return id_.get(); }
+  // Whether every dataset carries a CRC (root attribute integrity = "crc32c").
+  bool checksummed() const { return checksummed_; }
 
   // Whether every link of the slash-separated `name` exists ("a/b/c": a, a/b, a/b/c).
   bool Exists(const std::string& name) const;
   // Shape of dataset `name`; throws if it is missing or not a dataset.
   Shape DatasetShape(const std::string& name) const;
 
-  // Writes dataset `name` (intermediate groups created) of `shape` from data (prod(shape)).
+  // Writes dataset `name` (intermediate groups created) of `shape` from data (prod(shape)),
+  // with its CRC.
   template <class T>
   void Write(const std::string& name, std::span<const T> data, const Shape& shape);
-  // Reads dataset `name` into out, requiring exactly `shape` (throws naming both shapes).
+  // Reads dataset `name` into out, requiring exactly `shape` and the element type of T.
   template <class T>
   void Read(const std::string& name, const Shape& shape, std::span<T> out) const;
-  // Reads a dataset of any shape.
+  // Reads a dataset of any shape (its storage checked before anything is allocated).
   template <class T>
   std::vector<T> ReadAll(const std::string& name, Shape* shape) const;
 
@@ -66,18 +92,23 @@ class File {
                       const std::string& value);
   int64_t ReadIntAttribute(const std::string& object, const std::string& attr) const;
   std::string ReadStringAttribute(const std::string& object, const std::string& attr) const;
+  bool HasAttribute(const std::string& object, const std::string& attr) const;
 
   // Throws apb::Error "hdf5: <file>: '<name>': <what>".
   [[noreturn]] void Fail(const std::string& name, const std::string& what) const;
 
- private:
-  File(std::string path, Id id) : path_(std::move(path)), id_(std::move(id)) {}
-  void CreateParents(const std::string& name);
+  // For the integrity helpers (hdf5_integrity.h): dataset `name`, opened or failing by name.
   Id OpenDataset(const std::string& name) const;
+
+ private:
+  File(std::string path, Id id, bool writable);
+  void CloseInDestructor() noexcept;
+  void CreateParents(const std::string& name);
   Id OpenAttribute(const std::string& object, const std::string& attr) const;
 
   std::string path_;
   Id id_;
+  bool writable_ = false, checksummed_ = false;
 };
 
 }  // namespace apb::h5

@@ -1,18 +1,22 @@
 #include "storage/hdf5_append.h"
 
 #include <algorithm>
+#include <new>
 
 #include "common/error.h"
+#include "storage/crc32c.h"
+#include "storage/hdf5_integrity.h"
 
 namespace apb::h5 {
 namespace {
 
-// A fresh memory/file type id for `t` (bool: the h5py-compatible enum).
-Id MakeType(DType t) {
+// A fresh type id for `t` (bool: the h5py-compatible enum): the little-endian file type, or
+// the native memory type (the same on x86-64).
+Id MakeType(DType t, bool file = false) {
   switch (t) {
-    case DType::kFloat32: return Id(H5Tcopy(H5T_NATIVE_FLOAT), H5Tclose);
-    case DType::kInt32: return Id(H5Tcopy(H5T_NATIVE_INT32), H5Tclose);
-    case DType::kInt64: return Id(H5Tcopy(H5T_NATIVE_INT64), H5Tclose);
+    case DType::kFloat32: return Id(H5Tcopy(file ? H5T_IEEE_F32LE : H5T_NATIVE_FLOAT), H5Tclose);
+    case DType::kInt32: return Id(H5Tcopy(file ? H5T_STD_I32LE : H5T_NATIVE_INT32), H5Tclose);
+    case DType::kInt64: return Id(H5Tcopy(file ? H5T_STD_I64LE : H5T_NATIVE_INT64), H5Tclose);
     case DType::kBool: {
       Id e(H5Tenum_create(H5T_NATIVE_INT8), H5Tclose);
       const int8_t f = 0, t1 = 1;
@@ -27,29 +31,46 @@ Id MakeType(DType t) {
 }
 
 bool IsBoolEnum(hid_t type) {
-  if (H5Tget_class(type) != H5T_ENUM || H5Tget_size(type) != 1 || H5Tget_nmembers(type) != 2)
-    return false;
-  int8_t v0 = -1, v1 = -1;
-  H5Tget_member_value(type, 0, &v0);
-  H5Tget_member_value(type, 1, &v1);
-  return v0 == 0 && v1 == 1;
+  if (H5Tget_class(type) != H5T_ENUM || H5Tget_size(type) != 1) return false;
+  const Id canonical = MakeType(DType::kBool);
+  return H5Tequal(type, canonical.get()) > 0;  // base int8, members FALSE=0, TRUE=1
 }
 
+// Exact matches only: a big-endian or half-precision float is kOther.
 DType Classify(hid_t type) {
-  const H5T_class_t c = H5Tget_class(type);
-  const size_t size = H5Tget_size(type);
-  if (c == H5T_FLOAT && size == 4) return DType::kFloat32;
-  if (c == H5T_INTEGER && H5Tget_sign(type) == H5T_SGN_2 && size == 4) return DType::kInt32;
-  if (c == H5T_INTEGER && H5Tget_sign(type) == H5T_SGN_2 && size == 8) return DType::kInt64;
+  if (H5Tequal(type, H5T_IEEE_F32LE) > 0) return DType::kFloat32;
+  if (H5Tequal(type, H5T_STD_I32LE) > 0) return DType::kInt32;
+  if (H5Tequal(type, H5T_STD_I64LE) > 0) return DType::kInt64;
   if (IsBoolEnum(type)) return DType::kBool;
   return DType::kOther;
 }
 
-Id OpenDs(const File& file, const std::string& name) {
-  if (!file.Exists(name)) file.Fail(name, "dataset missing");
-  Id ds(H5Dopen2(file.id(), name.c_str(), H5P_DEFAULT), H5Dclose);
-  if (!ds.valid()) file.Fail(name, "not a dataset, or corrupt");
+Id OpenDs(const File& file, const std::string& name) { return file.OpenDataset(name); }
+
+// Opens `name` after checking its exact type and that its storage holds `shape`.
+Id OpenChecked(const File& file, const std::string& name, DType type, const Shape& shape) {
+  Id ds = OpenDs(file, name);
+  const Id want = MakeType(type, /*file=*/true);
+  RequireType(file, name, ds.get(), want.get(), DTypeName(type));
+  const Shape got = h5::DatasetShape(file, name, ds.get());
+  if (got != shape)
+    file.Fail(name, "shape " + ShapeString(got) + ", expected " + ShapeString(shape));
+  hsize_t n = 1;
+  for (hsize_t d : shape) n *= d;
+  RequireStorage(file, name, ds.get(), n, DTypeBytes(type));
   return ds;
+}
+
+// Reads `n` values of `type` into out and checks the CRC (and that bools are 0 or 1).
+void ReadOpened(const File& file, const std::string& name, DType type, hid_t ds, hsize_t n,
+                void* out) {
+  const Id mem = MakeType(type);
+  ReadVerified(file, name, ds, mem.get(), out, n * DTypeBytes(type));
+  if (type != DType::kBool) return;
+  const auto* b = static_cast<const uint8_t*>(out);
+  for (hsize_t i = 0; i < n; ++i)
+    if (b[i] > 1) file.Fail(name, "value " + std::to_string(b[i]) + " at row " +
+                                      std::to_string(i) + " is not a bool (0 or 1)");
 }
 
 }  // namespace
@@ -96,7 +117,8 @@ AppendableDataset AppendableDataset::Create(File& file, const std::string& name,
   if (options.deflate_level > 0) H5Pset_deflate(plist.get(), options.deflate_level);
   if (options.fletcher32) H5Pset_fletcher32(plist.get());
   AppendableDataset d(file, name, type, cols);
-  d.ds_ = Id(H5Dcreate2(file.id(), name.c_str(), d.mem_type_.get(), space.get(), H5P_DEFAULT,
+  const Id file_type = MakeType(type, /*file=*/true);
+  d.ds_ = Id(H5Dcreate2(file.id(), name.c_str(), file_type.get(), space.get(), H5P_DEFAULT,
                         plist.get(), H5P_DEFAULT),
              H5Dclose);
   if (!d.ds_.valid()) file.Fail(name, "cannot create appendable dataset (exists already?)");
@@ -105,8 +127,7 @@ AppendableDataset AppendableDataset::Create(File& file, const std::string& name,
 
 AppendableDataset AppendableDataset::Open(File& file, const std::string& name, DType type,
                                           int64_t cols) {
-  if (DatasetDType(file, name) != type)
-    file.Fail(name, std::string("dtype is not ") + DTypeName(type));
+  RequireDType(file, name, type);
   const Shape shape = file.DatasetShape(name);
   const Shape want_rank = cols > 0 ? Shape{0, 0} : Shape{0};
   if (shape.size() != want_rank.size() || (cols > 0 && shape[1] != static_cast<hsize_t>(cols)))
@@ -137,8 +158,43 @@ void AppendableDataset::Append(const void* data, int64_t rows) {
   Id mem_space(H5Screate_simple(rank, count, nullptr), H5Sclose);
   if (H5Dwrite(ds_.get(), mem_type_.get(), mem_space.get(), file_space.get(), H5P_DEFAULT,
                data) < 0)
-    file_->Fail(name_, "append write failed");
+    file_->Fail(name_, "append write failed (disk full?)");
+  crc_ = storage::Crc32c(crc_, data, rows * std::max<int64_t>(cols_, 1) * DTypeBytes(type_));
 }
+
+void AppendableDataset::WriteChecksum() { h5::WriteChecksum(*file_, name_, ds_.get(), crc_); }
+
+void AppendableDataset::Close() {
+  if (ds_.valid() && !ds_.Close())
+    file_->Fail(name_, "write failed when closing the dataset (disk full?)");
+}
+
+void RequireDType(const File& file, const std::string& name, DType type) {
+  Id ds = OpenDs(file, name);
+  const Id want = MakeType(type, /*file=*/true);
+  RequireType(file, name, ds.get(), want.get(), DTypeName(type));
+}
+
+template <class T>
+void ReadTyped(const File& file, const std::string& name, DType type, const Shape& shape,
+               std::vector<T>* out) {
+  APB_CHECK(sizeof(T) == DTypeBytes(type));
+  Id ds = OpenChecked(file, name, type, shape);
+  hsize_t n = 1;
+  for (hsize_t d : shape) n *= d;
+  try {
+    out->resize(n);
+  } catch (const std::bad_alloc&) {
+    file.Fail(name, "cannot allocate memory for " + ShapeString(shape) + " values");
+  }
+  ReadOpened(file, name, type, ds.get(), n, out->data());
+}
+template void ReadTyped<float>(const File&, const std::string&, DType, const Shape&,
+                               std::vector<float>*);
+template void ReadTyped<int64_t>(const File&, const std::string&, DType, const Shape&,
+                                 std::vector<int64_t>*);
+template void ReadTyped<uint8_t>(const File&, const std::string&, DType, const Shape&,
+                                 std::vector<uint8_t>*);
 
 DType DatasetDType(const File& file, const std::string& name) {
   Id ds = OpenDs(file, name);
@@ -179,13 +235,11 @@ AppendOptions DatasetFilters(const File& file, const std::string& name) {
 }
 
 void ReadRaw(const File& file, const std::string& name, DType type, void* out) {
-  Id ds = OpenDs(file, name);
-  Id mem = MakeType(type);
   const Shape shape = file.DatasetShape(name);
+  Id ds = OpenChecked(file, name, type, shape);
   hsize_t n = 1;
   for (hsize_t d : shape) n *= d;
-  if (n > 0 && H5Dread(ds.get(), mem.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out) < 0)
-    file.Fail(name, "read failed (checksum mismatch or corrupt data)");
+  ReadOpened(file, name, type, ds.get(), n, out);
 }
 
 void WriteDoubleAttribute(File& file, const std::string& object, const std::string& attr,
@@ -196,7 +250,7 @@ void WriteDoubleAttribute(File& file, const std::string& object, const std::stri
   Id a(H5Acreate_by_name(file.id(), object.c_str(), attr.c_str(), H5T_IEEE_F64LE, space.get(),
                          H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
        H5Aclose);
-  if (!a.valid() || H5Awrite(a.get(), H5T_NATIVE_DOUBLE, &value) < 0)
+  if (!a.valid() || H5Awrite(a.get(), H5T_NATIVE_DOUBLE, &value) < 0 || !a.Close())
     file.Fail(object, "cannot write attribute '" + attr + "'");
 }
 
@@ -206,13 +260,30 @@ double ReadDoubleAttribute(const File& file, const std::string& object,
     file.Fail(object, "attribute '" + attr + "' missing");
   Id a(H5Aopen_by_name(file.id(), object.c_str(), attr.c_str(), H5P_DEFAULT, H5P_DEFAULT),
        H5Aclose);
-  Id type(H5Aget_type(a.get()), H5Tclose);
-  if (!type.valid() || H5Tget_class(type.get()) != H5T_FLOAT)
-    file.Fail(object, "attribute '" + attr + "' is not a float");
+  Id type(H5Aget_type(a.get()), H5Tclose), space(H5Aget_space(a.get()), H5Sclose);
+  if (!type.valid() || H5Tget_class(type.get()) != H5T_FLOAT || H5Tget_size(type.get()) > 8 ||
+      !space.valid() || H5Sget_simple_extent_npoints(space.get()) != 1)
+    file.Fail(object, "attribute '" + attr + "' is not one float");
   double value = 0.0;
   if (H5Aread(a.get(), H5T_NATIVE_DOUBLE, &value) < 0)
     file.Fail(object, "cannot read attribute '" + attr + "'");
   return value;
+}
+
+void WriteTextAttribute(File& file, const std::string& object, const std::string& attr,
+                        const std::string& value) {
+  if (H5Aexists_by_name(file.id(), object.c_str(), attr.c_str(), H5P_DEFAULT) > 0)
+    H5Adelete_by_name(file.id(), object.c_str(), attr.c_str(), H5P_DEFAULT);
+  Id type(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Tset_size(type.get(), H5T_VARIABLE);
+  H5Tset_cset(type.get(), H5T_CSET_UTF8);
+  Id space(H5Screate(H5S_SCALAR), H5Sclose);
+  Id a(H5Acreate_by_name(file.id(), object.c_str(), attr.c_str(), type.get(), space.get(),
+                         H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+       H5Aclose);
+  const char* text = value.c_str();
+  if (!a.valid() || H5Awrite(a.get(), type.get(), &text) < 0 || !a.Close())
+    file.Fail(object, "cannot write attribute '" + attr + "'");
 }
 
 void SetIntAttribute(File& file, const std::string& object, const std::string& attr,
@@ -230,7 +301,7 @@ void SetStringAttribute(File& file, const std::string& object, const std::string
 }
 
 void Flush(const File& file) {
-  if (H5Fflush(file.id(), H5F_SCOPE_GLOBAL) < 0) file.Fail("/", "flush failed");
+  if (H5Fflush(file.id(), H5F_SCOPE_GLOBAL) < 0) file.Fail("/", "flush failed (disk full?)");
 }
 
 }  // namespace apb::h5

@@ -1,11 +1,13 @@
 // HDF5 pieces that hdf5.h does not wrap: extendible (chunked, unlimited) datasets that grow
-// by appending rows, optional shuffle + deflate compression and Fletcher-32 checksum, a bool
-// type that h5py reads as numpy bool, double attributes, overwriting attributes, and dtype and
-// filter inspection. Errors throw apb::Error through File::Fail, naming the file and dataset.
+// by appending rows and keep a running CRC-32C of their values, optional shuffle + deflate
+// compression and Fletcher-32 checksum, a bool type that h5py reads as numpy bool, double and
+// variable-length text attributes, overwriting attributes, and dtype and filter inspection.
+// Errors throw apb::Error through File::Fail, naming the file and dataset.
 #pragma once
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "storage/hdf5.h"
 
@@ -37,6 +39,13 @@ class AppendableDataset {
 
   // Writes `rows` rows from data ((rows x cols) of the element type) at the end.
   void Append(const void* data, int64_t rows);
+  // Stores the CRC of all rows written (the previous ones' included, see set_crc) as the
+  // dataset's `crc32c` attribute.
+  void WriteChecksum();
+  // The CRC of the rows already in an opened dataset (its reader verified them).
+  void set_crc(uint32_t crc) { crc_ = crc; }
+  // Closes the dataset, flushing its cached chunks; throws naming it on failure.
+  void Close();
   // Shrinks or grows the first dimension (used to drop rows past the last committed count).
   void Resize(int64_t rows);
   int64_t rows() const { return rows_; }
@@ -51,6 +60,7 @@ class AppendableDataset {
   Id ds_, mem_type_;
   DType type_ = DType::kFloat32;
   int64_t cols_ = 0, rows_ = 0;
+  uint32_t crc_ = 0;
 };
 
 // The element type of dataset `name` (kOther for anything else); throws if it is missing.
@@ -58,13 +68,26 @@ DType DatasetDType(const File& file, const std::string& name);
 // The filters of dataset `name` as AppendOptions (chunk_rows: its chunk's first dimension, 0 if
 // not chunked); throws naming the dataset for a filter other than shuffle, deflate, Fletcher-32.
 AppendOptions DatasetFilters(const File& file, const std::string& name);
-// Reads a whole dataset of the given type into out (prod(shape) elements of DTypeBytes).
+// Throws unless dataset `name` is stored exactly as `type` (little-endian; bool: the enum
+// above), naming what it is instead.
+void RequireDType(const File& file, const std::string& name, DType type);
+// Reads dataset `name`, of exactly `type` and `shape`, into `out` (resized only after its
+// storage has been checked against the shape) and verifies its checksum and, for bool, that
+// every value is 0 or 1. T: float (kFloat32), int64_t (kInt64), uint8_t (kBool).
+template <class T>
+void ReadTyped(const File& file, const std::string& name, DType type, const Shape& shape,
+               std::vector<T>* out);
+// Reads a whole dataset of the given type into out (prod(shape) elements of DTypeBytes),
+// with the checks of ReadTyped.
 void ReadRaw(const File& file, const std::string& name, DType type, void* out);
 
 void WriteDoubleAttribute(File& file, const std::string& object, const std::string& attr,
                           double value);
 double ReadDoubleAttribute(const File& file, const std::string& object,
                            const std::string& attr);
+// A variable-length UTF-8 string attribute (h5py reads it as str, a fixed-length one as bytes).
+void WriteTextAttribute(File& file, const std::string& object, const std::string& attr,
+                        const std::string& value);
 // Like File::WriteAttribute, but replaces an existing attribute of that name.
 void SetIntAttribute(File& file, const std::string& object, const std::string& attr,
                      int64_t value);

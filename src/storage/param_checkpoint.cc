@@ -98,12 +98,17 @@ void ReadCheckpointEntries(const h5::File& file, std::span<const CheckpointEntry
     for (const auto& [g, step] : steps[i]) entries[i].adam->set_step(g, step);
 }
 
+void WriteCheckpointHeader(h5::File& file) {
+  file.WriteAttribute("/", "format", std::string(kCheckpointFormat));
+  file.WriteAttribute("/", "format_version", kCheckpointFormatVersion);
+}
+
 void SaveCheckpoint(const std::string& path, std::span<const CheckpointEntry> entries) {
   WriteAtomically(path, [&](const std::string& tmp) {
     h5::File file = h5::File::Create(tmp);
-    file.WriteAttribute("/", "format", std::string(kCheckpointFormat));
-    file.WriteAttribute("/", "format_version", kCheckpointFormatVersion);
+    WriteCheckpointHeader(file);
     WriteCheckpointEntries(file, entries);
+    file.Close();
   });
 }
 

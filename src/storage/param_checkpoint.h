@@ -41,6 +41,8 @@ void SaveCheckpoint(const std::string& path, std::span<const CheckpointEntry> en
 void LoadCheckpoint(const std::string& path, std::span<const CheckpointEntry> entries,
                     const std::vector<std::string>& groups = {});
 
+// The format attributes of SaveCheckpoint, for files that add their own attributes (policy.h5).
+void WriteCheckpointHeader(h5::File& file);
 // The same layout inside an already open file, for files that hold more than parameters (the
 // training-run checkpoints of rl/run_checkpoint.h). Reading is all-or-nothing as above.
 void WriteCheckpointEntries(h5::File& file, std::span<const CheckpointEntry> entries);

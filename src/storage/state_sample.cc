@@ -1,32 +1,53 @@
 #include "storage/state_sample.h"
 
+#include <algorithm>
+#include <cmath>
 
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "storage/hdf5.h"
 
 namespace apb::storage {
+namespace {
+
+// The index of the first non-finite value, or -1.
+int64_t FirstNonFinite(const std::vector<float>& v) {
+  const auto it = std::find_if(v.begin(), v.end(), [](float x) { return !std::isfinite(x); });
+  return it == v.end() ? -1 : it - v.begin();
+}
+
+}  // namespace
 
 void WriteStateSample(const std::string& path, const StateSample& s) {
-  APB_CHECK(s.states.size() == static_cast<size_t>(s.num_tasks * s.per_task * s.obs_dim));
+  if (s.num_tasks < 1 || s.per_task < 1 || s.obs_dim < 1 ||
+      s.states.size() != static_cast<size_t>(s.num_tasks * s.per_task * s.obs_dim))
+    throw Error("state sample " + path + ": states do not match (tasks x states x obs_dim)");
+  if (const int64_t i = FirstNonFinite(s.states); i >= 0)
+    throw Error("state sample " + path + ": state " + std::to_string(i / s.obs_dim) +
+                " holds a non-finite value");
   WriteAtomically(path, [&](const std::string& tmp) {
     h5::File f = h5::File::Create(tmp);
     f.Write<float>("states", s.states,
                    {static_cast<hsize_t>(s.num_tasks), static_cast<hsize_t>(s.per_task),
                     static_cast<hsize_t>(s.obs_dim)});
+    f.Close();
   });
 }
 
 StateSample ReadStateSample(const std::string& path) {
-  h5::File f = h5::File::OpenReadOnly(path);
+  const h5::File f = h5::File::OpenReadOnly(path);
   h5::Shape shape;
   StateSample s;
   s.states = f.ReadAll<float>("states", &shape);
-  if (shape.size() != 3 || shape[1] == 0)
+  if (shape.size() != 3 || shape[0] == 0 || shape[1] == 0 || shape[2] == 0)
     f.Fail("states", "expected (tasks x states x obs_dim), found " + h5::ShapeString(shape));
   s.num_tasks = static_cast<int64_t>(shape[0]);
   s.per_task = static_cast<int64_t>(shape[1]);
   s.obs_dim = static_cast<int64_t>(shape[2]);
+  if (const int64_t i = FirstNonFinite(s.states); i >= 0)
+    f.Fail("states", "task " + std::to_string(i / s.obs_dim / s.per_task) + ", state " +
+                         std::to_string(i / s.obs_dim % s.per_task) + " holds " +
+                         std::to_string(s.states[i]) + " (not finite)");
   return s;
 }
 

@@ -18,7 +18,8 @@ struct StateSample {
 };
 
 void WriteStateSample(const std::string& path, const StateSample& sample);
-// Throws apb::Error naming the file if it is missing or "states" is not 3-dimensional.
+// Throws apb::Error naming the file if it is missing, "states" is not 3-dimensional or
+// holds a non-finite value (the distances of the coverage report would be NaN).
 StateSample ReadStateSample(const std::string& path);
 
 }  // namespace apb::storage

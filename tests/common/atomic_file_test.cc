@@ -48,20 +48,51 @@ TEST(WriteAtomically, AFailedWriteKeepsThePreviousFileAndRemovesTheTemporary) {
                                }),
                std::runtime_error);
   EXPECT_EQ(Slurp(path), "previous");
+  // a stale temporary file of an earlier crash is replaced, not appended to
+  std::ofstream(path + ".tmp") << "stale and longer";
+  WriteAtomically(path, [&](const std::string& tmp) { WriteFileBytes(tmp, "new"); });
+  EXPECT_EQ(Slurp(path), "new");
+  std::ofstream(path) << "previous";
+  EXPECT_EQ(Slurp(path), "previous");
   EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
 }
 
-TEST(WriteAtomically, ARenameFailureNamesBothPaths) {
-  const std::string path = TestPath("target_is_a_dir");
-  std::filesystem::create_directories(path + "/occupied");  // rename onto a non-empty directory
+TEST(WriteAtomically, ACloseFailureReportedByADestructorStopsTheRename) {
+  const std::string path = TestPath("closed_badly.txt");
+  std::ofstream(path) << "previous";
   try {
-    WriteAtomically(path, [&](const std::string& tmp) { std::ofstream(tmp) << "x"; });
+    WriteAtomically(path, [&](const std::string& tmp) {
+      std::ofstream(tmp) << "looks whole";
+      CloseFailures::Report(tmp, "H5Fclose failed");  // what h5::File's destructor does
+    });
     FAIL() << "expected an apb::Error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find(path + ".tmp"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("H5Fclose failed"), std::string::npos) << e.what();
   }
-  std::filesystem::remove_all(path);
-  std::filesystem::remove(path + ".tmp");
+  EXPECT_EQ(Slurp(path), "previous");
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+}
+
+// A device, FIFO, directory or symbolic link under the target name is refused, not replaced.
+TEST(WriteAtomically, ATargetThatIsNotARegularFileIsRefusedAndLeftAlone) {
+  const std::string dir = TestPath("target_is_a_dir");
+  std::filesystem::create_directories(dir + "/occupied");
+  const std::string link = TestPath("target_is_a_link");
+  std::filesystem::create_symlink("/dev/null", link);
+  for (const std::string& path : {dir, link, std::string("/dev/null")}) {
+    try {
+      WriteAtomically(path, [&](const std::string& tmp) { std::ofstream(tmp) << "x"; });
+      FAIL() << "expected an apb::Error for " << path;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("refusing to replace"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_TRUE(std::filesystem::is_directory(dir + "/occupied"));
+  EXPECT_TRUE(std::filesystem::is_symlink(link));
+  EXPECT_TRUE(std::filesystem::is_character_file("/dev/null"));
+  std::filesystem::remove_all(dir);
+  std::filesystem::remove(link);
 }
 
 }  // namespace

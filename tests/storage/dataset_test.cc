@@ -1,7 +1,7 @@
 // Dataset files: bit-exact round trips in every layout (many chunks), the layout attribute, the
-// h5py reader on every layout, rejection of truncated, corrupted (checksummed layout),
-// wrong-dtype, wrong-shape, missing-key and mislabelled files, and appending after a
-// simulated crash.
+// h5py reader on every layout, rejection of truncated, corrupted, wrong-dtype, wrong-shape,
+// missing-key and mislabelled files, and appending after a simulated crash. Hostile inputs:
+// dataset_reader_test.cc.
 #include "storage/dataset.h"
 
 #include <cstdlib>
@@ -12,66 +12,10 @@
 #include <gtest/gtest.h>
 
 #include "common/error.h"
-#include "common/rng.h"
+#include "storage/storage_test_util.h"
 
 namespace apb::storage {
 namespace {
-
-// n transitions, episodes of length 5 alternately ending terminal and timeout, the last open.
-Dataset MakeData(int64_t n, int64_t ds = 17, int64_t da = 6, uint64_t seed = 1) {
-  Dataset d;
-  d.info = {"halfcheetah", -2.0, 7, "test", 100, APB_VERSION, ds, da};
-  Rng rng(seed);
-  auto fill = [&](std::vector<float>& v, size_t size) {
-    v.resize(size);
-    for (float& x : v) x = static_cast<float>(rng.Normal());
-  };
-  fill(d.observations, n * ds);
-  fill(d.next_observations, n * ds);
-  fill(d.actions, n * da);
-  fill(d.rewards, n);
-  if (n > 0) d.rewards[0] = -0.0f;  // bit-exact means the sign of zero too
-  d.terminals.assign(n, 0);
-  d.timeouts.assign(n, 0);
-  for (int64_t r = 0; r < n; ++r) {
-    if (r % 5 == 0) d.episode_starts.push_back(r);
-    if (r % 5 == 4 && r + 1 < n) (r % 10 == 4 ? d.terminals : d.timeouts)[r] = 1;
-  }
-  return d;
-}
-
-template <class T>
-bool BitEqual(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
-}
-
-void ExpectSame(const Dataset& a, const Dataset& b) {
-  EXPECT_TRUE(BitEqual(a.observations, b.observations));
-  EXPECT_TRUE(BitEqual(a.next_observations, b.next_observations));
-  EXPECT_TRUE(BitEqual(a.actions, b.actions));
-  EXPECT_TRUE(BitEqual(a.rewards, b.rewards));
-  EXPECT_EQ(a.terminals, b.terminals);
-  EXPECT_EQ(a.timeouts, b.timeouts);
-  EXPECT_EQ(a.episode_starts, b.episode_starts);
-  EXPECT_EQ(a.info.task_family, b.info.task_family);
-  EXPECT_EQ(a.info.task_param, b.info.task_param);
-  EXPECT_EQ(a.info.seed, b.info.seed);
-  EXPECT_EQ(a.info.horizon, b.info.horizon);
-  EXPECT_EQ(a.info.policy_source, b.info.policy_source);
-}
-
-std::string Path(const std::string& name) { return testing::TempDir() + "/" + name; }
-
-// Runs fn and returns the apb::Error message ("" if nothing was thrown).
-template <class Fn>
-std::string ErrorOf(Fn fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 // Every layout DatasetOptions::FromLayout offers (one gzip level stands for all).
 const char* kLayouts[] = {"none",          "none+fletcher32",          "gzip4", "gzip4+fletcher32",
@@ -161,40 +105,31 @@ TEST(DatasetTest, H5pyReadsExactlyTheDocumentedLayout) {
   EXPECT_NE(check(path, "2>/dev/null"), 0);
 }
 
-// Only the checksummed layouts detect flipped data bytes (docs/datasets.md).
+// Flipped data bytes fail on read in every layout: each dataset's CRC-32C is checked by the
+// reader (and Fletcher-32 per chunk by HDF5 where the layout asks for it).
 TEST(DatasetTest, TruncatedAndCorruptedFilesAreRejected) {
-  const std::string good = Path("good.h5");
-  WriteDataset(good, MakeData(20000), DatasetOptions::FromLayout("none+fletcher32"));
-  const auto size = std::filesystem::file_size(good);
-  std::filesystem::copy_file(good, Path("trunc.h5"), std::filesystem::copy_options::overwrite_existing);
-  std::filesystem::resize_file(Path("trunc.h5"), size / 2);
-  EXPECT_NE(ErrorOf([&] { ReadDataset(Path("trunc.h5")); }).find("trunc.h5"), std::string::npos);
-  // flip bytes in the middle: inside float data, caught by the chunk checksums
-  std::filesystem::copy_file(good, Path("corrupt.h5"), std::filesystem::copy_options::overwrite_existing);
-  {
-    std::fstream f(Path("corrupt.h5"), std::ios::in | std::ios::out | std::ios::binary);
-    f.seekp(static_cast<std::streamoff>(size / 2));
-    const char junk[16] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
-    f.write(junk, sizeof junk);
+  for (const char* layout : {"none", "none+fletcher32"}) {
+    SCOPED_TRACE(layout);
+    const std::string good = Path(std::string("good-") + layout + ".h5");
+    // two full chunks, so the flip cannot land in the unused end of a partial chunk
+    WriteDataset(good, MakeData(2 * 16384), DatasetOptions::FromLayout(layout));
+    const auto size = std::filesystem::file_size(good);
+    const std::string trunc = Path("trunc.h5"), corrupt = Path("corrupt.h5");
+    std::filesystem::copy_file(good, trunc, std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::resize_file(trunc, size / 2);
+    EXPECT_NE(ErrorOf([&] { ReadDataset(trunc); }).find("trunc.h5"), std::string::npos);
+    // flip bytes in the middle: inside float data
+    std::filesystem::copy_file(good, corrupt, std::filesystem::copy_options::overwrite_existing);
+    {
+      std::fstream f(corrupt, std::ios::in | std::ios::out | std::ios::binary);
+      f.seekp(static_cast<std::streamoff>(size / 2));
+      const char junk[16] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
+      f.write(junk, sizeof junk);
+    }
+    const std::string msg = ErrorOf([&] { ReadDataset(corrupt); });
+    EXPECT_NE(msg.find("corrupt.h5"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("checksum"), std::string::npos) << msg;
   }
-  const std::string msg = ErrorOf([&] { ReadDataset(Path("corrupt.h5")); });
-  EXPECT_NE(msg.find("corrupt.h5"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("checksum"), std::string::npos) << msg;
-  // the same flip in a file without checksum reads "fine": wrong data, no error (two full
-  // chunks, so the flip cannot land in the unused end of a partial chunk)
-  const Dataset plain = MakeData(2 * 16384);
-  WriteDataset(Path("flip.h5"), plain);
-  {
-    std::fstream f(Path("flip.h5"), std::ios::in | std::ios::out | std::ios::binary);
-    f.seekp(static_cast<std::streamoff>(std::filesystem::file_size(Path("flip.h5")) / 2));
-    const char junk[16] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
-    f.write(junk, sizeof junk);
-  }
-  const Dataset flipped = ReadDataset(Path("flip.h5"));
-  EXPECT_FALSE(BitEqual(plain.observations, flipped.observations) &&
-               BitEqual(plain.next_observations, flipped.next_observations) &&
-               BitEqual(plain.actions, flipped.actions) &&
-               BitEqual(plain.rewards, flipped.rewards));
   EXPECT_NE(ErrorOf([&] { ReadDataset(Path("nonexistent.h5")); }).find("no such file"),
             std::string::npos);
 }

@@ -109,16 +109,15 @@ TEST_F(CheckpointTest, WrongVersionIsRejected) {
   ExpectLoadFails({path_, "format_version 99"});
 }
 
-// Flip bytes in the middle of one dataset's stored chunk: its checksum must catch it.
+// Flip bytes in the middle of one dataset's stored values: its checksum must catch it.
 TEST_F(CheckpointTest, CorruptDataIsRejected) {
   haddr_t offset = 0;
   const std::string name = "actor/params/f.1.weight";
   {
     h5::File f = h5::File::OpenReadOnly(path_);
     hid_t ds = H5Dopen2(f.id(), name.c_str(), H5P_DEFAULT);
-    hsize_t chunk_offset[2] = {0, 0}, size = 0;
-    unsigned mask = 0;
-    ASSERT_GE(H5Dget_chunk_info_by_coord(ds, chunk_offset, &mask, &offset, &size), 0);
+    offset = H5Dget_offset(ds);
+    ASSERT_NE(offset, HADDR_UNDEF);
     H5Dclose(ds);
   }
   {
@@ -128,6 +127,37 @@ TEST_F(CheckpointTest, CorruptDataIsRejected) {
     file.write(garbage, 4);
   }
   ExpectLoadFails({path_, name, "corrupt"});
+}
+
+// Replaces dataset `name` by one of `type` holding the same values, converted by HDF5: what
+// another tool writing int32 or float16 weights produces.
+void Rewrite(const std::string& path, const std::string& name, hid_t type) {
+  h5::File f = h5::File::OpenReadWrite(path);
+  const std::vector<float> v = f.ReadAll<float>(name, nullptr);
+  const h5::Shape shape = f.DatasetShape(name);
+  H5Ldelete(f.id(), name.c_str(), H5P_DEFAULT);
+  const hid_t space = H5Screate_simple(static_cast<int>(shape.size()), shape.data(), nullptr);
+  const hid_t ds = H5Dcreate2(f.id(), name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT,
+                              H5P_DEFAULT);
+  ASSERT_GE(H5Dwrite(ds, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), 0);
+  H5Dclose(ds);
+  H5Sclose(space);
+}
+
+TEST_F(CheckpointTest, WeightsOfAnotherTypeAreRefusedByNameNotConverted) {
+  Rewrite(path_, "actor/params/g.weight", H5T_STD_I32LE);
+  ExpectLoadFails({path_, "'actor/params/g.weight'", "stored as int32", "expected float32"});
+  const hid_t half = H5Tcopy(H5T_IEEE_F32LE);  // IEEE binary16
+  H5Tset_fields(half, 15, 10, 5, 0, 10);
+  H5Tset_size(half, 2);
+  H5Tset_ebias(half, 15);
+  SaveCheckpoint(path_, entries_);
+  Rewrite(path_, "actor/params/g.bias", half);
+  H5Tclose(half);
+  ExpectLoadFails({path_, "'actor/params/g.bias'", "stored as float16"});
+  SaveCheckpoint(path_, entries_);
+  Rewrite(path_, "actor/params/g.bias", H5T_IEEE_F32BE);
+  ExpectLoadFails({path_, "'actor/params/g.bias'", "stored as big-endian float32"});
 }
 
 TEST_F(CheckpointTest, NotAnHdf5FileIsRejected) {
