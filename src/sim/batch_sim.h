@@ -18,9 +18,9 @@
 
 namespace apb::sim {
 
-// Everything a BatchSim's future depends on, for checkpoints. Per environment the raw mjData
-// (its info header and main buffer: besides qpos and qvel this keeps the solver warm start and
-// the positions of the last substep that rewards read, so a restored run continues
+// Everything a BatchSim's future depends on, for checkpoints. Per environment its MuJoCo state
+// field by field (batch_sim_state.cc: besides qpos and qvel the solver warm start and the
+// positions of the last substep that rewards read, so a restored run continues
 // bit-identically), its RNG, the episode counters and the current observation row.
 struct BatchSimState {
   int64_t data_bytes = 0;               // per environment

@@ -1,6 +1,20 @@
-// BatchSim checkpoints: raw copies of each environment's mjData, RNG and episode counters.
+// BatchSim checkpoints: each environment's MuJoCo state field by field (never raw mjData
+// memory: its header holds stack and buffer bookkeeping that an edited file could turn into
+// heap corruption), its RNG and episode counters.
+//
+// What a resumed step reads, and so what is saved: the physics state mj_step integrates
+// (time, qpos, qvel, act, ctrl, applied forces, mocap poses, userdata), the solver's warm
+// start (qacc_warmstart), the warning counters BatchSim checks after a step, and the body
+// positions xpos that the last substep's mj_forward left behind: mj_step computes positions
+// before it integrates, so after a step xpos lags qpos by one substep, and rewards read it in
+// BeforeStep (ant-dir, ant-goal). RestoreState validates every size against the model and
+// every value for finiteness, writes the fields, runs mj_forward for consistent derived
+// quantities, then writes the fields again (mj_forward overwrites the warm start and xpos)
+// and the warning counters; the next mj_step recomputes all else from the state, so the run
+// continues bit-identically in every family (tests/sim/batch_sim_state_test.cc).
 #include <algorithm>
-#include <cstddef>
+#include <array>
+#include <cmath>
 #include <cstring>
 #include <string>
 
@@ -10,28 +24,124 @@
 namespace apb::sim {
 namespace {
 
-// The part of mjData's info header that describes the current state (stack pointer, sizes
-// of the active constraint set, time, energy, diagnostics); the constant sizes before it are
-// fixed by the model and the pointers after it must not be copied.
-constexpr size_t kHeaderBegin = offsetof(mjData, pstack);
-constexpr size_t kHeaderEnd = offsetof(mjData, buffer);
-constexpr size_t kHeaderBytes = kHeaderEnd - kHeaderBegin;
+constexpr uint64_t kMagic = 0x31545353534A4D41ull;  // "AMJSSST1": apb MuJoCo state, v1
+constexpr int kHeaderWords = 8;                     // magic and the 7 sizes below
 
-int64_t DataBytes(const mjData& d) { return static_cast<int64_t>(kHeaderBytes) + d.nbuffer; }
+// The per-environment layout: int64 header, float64 fields, int64 warning counters.
+struct Layout {
+  int64_t nq, nv, na, nu, nbody, nmocap, nuserdata;
+  explicit Layout(const mjModel& m)
+      : nq(m.nq), nv(m.nv), na(m.na), nu(m.nu), nbody(m.nbody), nmocap(m.nmocap),
+        nuserdata(m.nuserdata) {}
+  int64_t Doubles() const {
+    return 1 + nq + 2 * nv + na + nu + nv + 6 * nbody + 7 * nmocap + nuserdata + 3 * nbody;
+  }
+  int64_t Bytes() const { return 8 * (kHeaderWords + Doubles() + 2 * mjNWARNING); }
+};
+
+// The saved fields in order: (pointer into mjData, count). Shared by save and restore, so
+// the two cannot disagree.
+template <class Data>
+auto Fields(const Layout& l, Data& d) {
+  using P = decltype(d.qpos);
+  return std::array<std::pair<P, int64_t>, 11>{{{d.qpos, l.nq},
+                                                {d.qvel, l.nv},
+                                                {d.act, l.na},
+                                                {d.ctrl, l.nu},
+                                                {d.qacc_warmstart, l.nv},
+                                                {d.xfrc_applied, 6 * l.nbody},
+                                                {d.qfrc_applied, l.nv},
+                                                {d.mocap_pos, 3 * l.nmocap},
+                                                {d.mocap_quat, 4 * l.nmocap},
+                                                {d.userdata, l.nuserdata},
+                                                {d.xpos, 3 * l.nbody}}};
+}
+
+void SaveOne(const mjModel& m, const mjData& d, uint8_t* out) {
+  const Layout l(m);
+  const int64_t header[kHeaderWords] = {static_cast<int64_t>(kMagic), l.nq, l.nv, l.na,
+                                        l.nu, l.nbody, l.nmocap, l.nuserdata};
+  std::memcpy(out, header, sizeof header);
+  out += sizeof header;
+  std::memcpy(out, &d.time, 8);
+  out += 8;
+  for (const auto& [src, n] : Fields(l, d)) {
+    std::memcpy(out, src, 8 * n);
+    out += 8 * n;
+  }
+  for (int w = 0; w < mjNWARNING; ++w, out += 16) {
+    const int64_t counts[2] = {d.warning[w].lastinfo, d.warning[w].number};
+    std::memcpy(out, counts, 16);
+  }
+}
+
+// Why `in` is not a state of this model, or "" if it is one.
+std::string Invalid(const mjModel& m, const uint8_t* in) {
+  const Layout l(m);
+  int64_t header[kHeaderWords];
+  std::memcpy(header, in, sizeof header);
+  if (static_cast<uint64_t>(header[0]) != kMagic)
+    return "not a field-wise MuJoCo state (a checkpoint of an earlier apb?)";
+  const int64_t want[kHeaderWords - 1] = {l.nq, l.nv, l.na, l.nu, l.nbody, l.nmocap, l.nuserdata};
+  if (!std::equal(want, want + kHeaderWords - 1, header + 1))
+    return "sizes (nq, nv, na, nu, nbody, nmocap, nuserdata) differ from the model's";
+  const uint8_t* values = in + sizeof header;
+  for (int64_t i = 0; i < l.Doubles(); ++i) {
+    double x;
+    std::memcpy(&x, values + 8 * i, 8);
+    if (!std::isfinite(x) || std::abs(x) > mjMAXVAL)
+      return "value " + std::to_string(i) + " is " + std::to_string(x) + " (not a finite state)";
+  }
+  double time;
+  std::memcpy(&time, values, 8);
+  if (time < 0) return "negative simulation time";
+  const uint8_t* warnings = values + 8 * l.Doubles();
+  for (int w = 0; w < 2 * mjNWARNING; ++w) {
+    int64_t c;
+    std::memcpy(&c, warnings + 8 * w, 8);
+    if (c < 0 || c > INT32_MAX) return "warning counters out of range";
+  }
+  return "";
+}
+
+// Writes the saved time and fields into d; returns the end of the fields in `in`.
+const uint8_t* WriteFields(const Layout& l, const uint8_t* in, mjData* d) {
+  std::memcpy(&d->time, in, 8);
+  in += 8;
+  for (const auto& [dst, n] : Fields(l, *d)) {
+    std::memcpy(dst, in, 8 * n);
+    in += 8 * n;
+  }
+  return in;
+}
+
+void RestoreOne(const mjModel& m, const uint8_t* in, mjData* d) {
+  const Layout l(m);
+  mj_resetData(&m, d);
+  in += 8 * kHeaderWords;
+  WriteFields(l, in, d);
+  mj_forward(&m, d);  // derived quantities consistent with the state
+  // mj_forward also overwrote what the last substep left and the next step reads: the solver
+  // warm start (MuJoCo 2.2 stores its solution there) and xpos; so the fields again
+  in = WriteFields(l, in, d);
+  for (int w = 0; w < mjNWARNING; ++w, in += 16) {
+    int64_t counts[2];
+    std::memcpy(counts, in, 16);
+    d->warning[w].lastinfo = static_cast<int>(counts[0]);
+    d->warning[w].number = static_cast<int>(counts[1]);
+  }
+}
 
 }  // namespace
 
 BatchSimState BatchSim::SaveState() const {
   BatchSimState s;
-  s.data_bytes = DataBytes(*data_[0]);
+  s.data_bytes = Layout(*env_model_[0]).Bytes();
   s.data.resize(static_cast<size_t>(s.data_bytes) * num_envs_);
   for (int i = 0; i < num_envs_; ++i) {
-    const mjData& d = *data_[i];
-    if (DataBytes(d) != s.data_bytes)
+    if (Layout(*env_model_[i]).Bytes() != s.data_bytes)
       throw Error("BatchSim::SaveState(" + family_->Name() + "): environments differ in size");
-    uint8_t* dst = s.data.data() + static_cast<size_t>(i) * s.data_bytes;
-    std::memcpy(dst, reinterpret_cast<const uint8_t*>(&d) + kHeaderBegin, kHeaderBytes);
-    std::memcpy(dst + kHeaderBytes, d.buffer, d.nbuffer);
+    SaveOne(*env_model_[i], *data_[i], s.data.data() + static_cast<size_t>(i) * s.data_bytes);
   }
   s.rng = PackStates(rng_);
   s.episode_steps = episode_steps_;
@@ -46,21 +156,27 @@ void BatchSim::RestoreState(const BatchSimState& s) {
   auto check = [&](bool ok, const std::string& what) {
     if (!ok) {
       throw Error("BatchSim::RestoreState(" + family_->Name() + ", " + std::to_string(n) +
-                  " environments): " + what + " does not match this simulator");
+                  " environments): " + what);
     }
   };
-  check(s.data_bytes == DataBytes(*data_[0]), "the size of the MuJoCo state");
-  check(s.data.size() == n * s.data_bytes, "the MuJoCo state array");
-  check(s.rng.size() == 4 * n, "the RNG states");
+  const int64_t bytes = Layout(*env_model_[0]).Bytes();
+  check(s.data_bytes == bytes, "the size of the MuJoCo state does not match this simulator "
+                               "(another family, or a checkpoint of an earlier apb)");
+  check(s.data.size() == n * s.data_bytes, "the MuJoCo state array does not match");
+  check(s.rng.size() == 4 * n, "the RNG states do not match");
   check(s.episode_steps.size() == n && s.episode_sum.size() == n &&
-            s.instability_resets.size() == n, "the episode counters");
-  check(s.obs.size() == obs_.size(), "the observations");
+            s.instability_resets.size() == n, "the episode counters do not match");
+  check(s.obs.size() == obs_.size(), "the observations do not match");
+  // validate everything before changing anything
   for (size_t i = 0; i < n; ++i) {
-    mjData& d = *data_[i];
-    const uint8_t* src = s.data.data() + i * s.data_bytes;
-    std::memcpy(reinterpret_cast<uint8_t*>(&d) + kHeaderBegin, src, kHeaderBytes);
-    std::memcpy(d.buffer, src + kHeaderBytes, d.nbuffer);
+    const std::string why = Invalid(*env_model_[i], s.data.data() + i * bytes);
+    check(why.empty(), "environment " + std::to_string(i) + ": " + why);
+    check(s.episode_steps[i] >= 0 && s.episode_steps[i] < horizon_ && s.instability_resets[i] >= 0 &&
+              std::isfinite(s.episode_sum[i]),
+          "environment " + std::to_string(i) + ": episode counters out of range");
   }
+  for (float x : s.obs) check(std::isfinite(x), "an observation is not finite");
+  for (size_t i = 0; i < n; ++i) RestoreOne(*env_model_[i], s.data.data() + i * bytes, data_[i].get());
   UnpackStates(s.rng, rng_);
   episode_steps_ = s.episode_steps;
   episode_sum_ = s.episode_sum;
