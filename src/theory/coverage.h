@@ -30,7 +30,8 @@ struct CoverageResult {
   double bound = 0;               // 2 · L · ‖h_t‖_op · |X_OOD| · ε_max
 };
 
-// Throws apb::Error on empty point sets, mismatched dimensions or a negative threshold.
+// Throws apb::Error on empty point sets, mismatched dimensions, non-finite points or weights,
+// or a negative or infinite threshold.
 CoverageResult ComputeCoverage(const CoverageInputs& in);
 
 // Largest singular value of m.

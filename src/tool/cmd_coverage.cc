@@ -4,13 +4,15 @@
 // (ADAPTED/policy.h5 and ADAPTED/replay_states.h5). Prints |X_OOD|, ε_max, the Lipschitz bound
 // of the backbone, ‖h_t‖_op and the bound; writes ADAPTED/coverage.csv and a histogram PNG.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 
 #include "common/error.h"
 #include "rl/policy_file.h"
+#include "storage/curve_file.h"
 #include "storage/state_sample.h"
 #include "theory/coverage.h"
 #include "tool/commands.h"
@@ -44,6 +46,27 @@ void ApplyInputMap(nn::ApbPolicy& policy, int task, const storage::StateSample& 
   }
 }
 
+// Theorem 2 bounds the adaptation of g_t, h_t on the meta-trained backbone: an adapted run
+// whose learner carries any other backbone (--scratch, --random-backbone, another meta-train
+// run) is refused.
+void RequireSameBackbone(const CoverageFlags& f, nn::ApbPolicy& meta,
+                         nn::ApbPolicy& adapted) {  // only read (nn has no const f())
+  nn::Mlp& a = meta.f();
+  nn::Mlp& b = adapted.f();
+  const int k = b.num_tasks() == 1 ? 0 : f.learner;
+  bool same = a.dims() == b.dims();
+  for (int l = 0; same && l < a.num_layers(); ++l) {
+    const nn::StackedAffine& x = a.layer(l);
+    const nn::StackedAffine& y = b.layer(l);
+    same = std::equal(x.Weight(0), x.Weight(0) + x.in_dim() * x.out_dim(), y.Weight(k)) &&
+           std::equal(x.Bias(0), x.Bias(0) + x.out_dim(), y.Bias(k));
+  }
+  if (!same)
+    throw Error("coverage: learner " + std::to_string(f.learner) + " of " + f.adapted_dir +
+                "/policy.h5 was not adapted on the backbone of " + f.meta_dir +
+                "/backbone.h5 (another meta-train run, --scratch or --random-backbone)");
+}
+
 theory::PointSet ToPoints(const std::vector<double>& flat, int64_t dim) {
   theory::PointSet p(static_cast<int64_t>(flat.size()) / dim, dim);
   std::copy(flat.begin(), flat.end(), p.data());
@@ -64,6 +87,7 @@ theory::CoverageInputs BuildInputs(const CoverageFlags& f) {
                 std::to_string(meta_states.num_tasks) + " tasks, the backbone " + std::to_string(tasks));
   if (f.learner < 0 || f.learner >= adapted.info.config.num_tasks || f.learner >= test_states.num_tasks)
     throw Error("--learner " + std::to_string(f.learner) + " is not in " + f.adapted_dir);
+  RequireSameBackbone(f, *meta.policy, *adapted.policy);
   const int64_t ds = meta.info.config.obs_dim;
   std::vector<double> train, test;
   for (int k = 0; k < tasks; ++k) ApplyInputMap(*meta.policy, k, meta_states, k, &train);
@@ -103,11 +127,10 @@ void Run(const CoverageFlags& f) {
   std::printf("  ||h_t||_op                      %.6g\n", r.h_op_norm);
   std::printf("  bound 2 L ||h_t|| |X_OOD| eps   %.6g\n", r.bound);
   const std::string csv = f.adapted_dir + "/coverage.csv";
-  std::ofstream out(csv);
-  if (!out) throw Error("cannot write " + csv);
+  std::ostringstream out;
   out << "distance,ood\n";
   for (double d : r.distances) out << d << ',' << (d > f.threshold ? 1 : 0) << '\n';
-  out.close();
+  storage::WriteTextFileAtomically(csv, out.str());
   if (f.no_plot) return;
   const std::string png = f.adapted_dir + "/coverage.png";
   RunPythonScript(f.python, ScriptPath("plot_coverage.py"),
@@ -128,7 +151,9 @@ void RegisterCoverage(CLI::App& app) {
   cmd->add_option("--python", f->python, "Python with matplotlib")->capture_default_str();
   cmd->add_flag("--no-plot", f->no_plot, "skip the histogram");
   cmd->callback([f] {
-    if (!(f->threshold >= 0)) throw Error("--threshold must be >= 0");
+    if (!(f->threshold >= 0) || !std::isfinite(f->threshold))
+      throw Error("coverage: --threshold must be finite and >= 0");
+    if (f->learner < 0) throw Error("coverage: --learner must be >= 0");
     Run(*f);
   });
 }

@@ -88,5 +88,32 @@ TEST(CoverageTest, RejectsMismatchedShapes) {
   EXPECT_THROW(ComputeCoverage(in), Error);
 }
 
+// One NaN used to give |X_OOD| = 0 and bound 0 (NaN > threshold is false): refused by name.
+TEST(CoverageTest, RejectsNonFiniteInputsInsteadOfCallingThemInDistribution) {
+  auto message = [](const CoverageInputs& in) {
+    try {
+      ComputeCoverage(in);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  CoverageInputs in = HandMadeInputs();
+  in.test_points(2, 1) = std::nan("");
+  EXPECT_NE(message(in).find("test point 2 is not finite"), std::string::npos);
+  in = HandMadeInputs();
+  in.train_points(1, 0) = INFINITY;
+  EXPECT_NE(message(in).find("meta-training point 1"), std::string::npos);
+  in = HandMadeInputs();
+  in.layers[0](0, 1) = std::nan("");
+  EXPECT_NE(message(in).find("layer 0 holds non-finite"), std::string::npos);
+  in = HandMadeInputs();
+  in.h_weight(1, 1) = INFINITY;
+  EXPECT_NE(message(in).find("h_t holds non-finite"), std::string::npos);
+  in = HandMadeInputs();
+  in.threshold = INFINITY;
+  EXPECT_NE(message(in).find("threshold"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace apb::theory
