@@ -1,6 +1,8 @@
 #include "rl/behaviour_cloning.h"
 
 #include <algorithm>
+#include <charconv>
+#include <cmath>
 #include <sstream>
 
 #include "common/error.h"
@@ -29,19 +31,50 @@ float AdapterInitScale(const std::string& family) {
 
 void BcConfig::Validate() const {
   if (mode != "apb" && mode != "full") throw Error("bc: --mode must be apb or full, not " + mode);
-  if (batch < 1) throw Error("bc: --batch must be >= 1");
-  if (updates < 1) throw Error("bc: --updates must be >= 1");
-  if (learning_rate < 0.0f) throw Error("bc: --lr must be >= 0 (0: per family)");
+  if (batch < 1 || batch > kMaxBcBatch)
+    throw Error("bc: --batch must be in 1.." + std::to_string(kMaxBcBatch));
+  if (updates < 1 || updates > kMaxBcUpdates)
+    throw Error("bc: --updates must be in 1.." + std::to_string(kMaxBcUpdates));
+  // NaN compares false with everything: it used to pass as "0, per family"
+  if (!std::isfinite(learning_rate) || learning_rate < 0.0f)
+    throw Error("bc: --lr must be finite and >= 0 (0: per family)");
+  if (!std::isfinite(init_scale)) throw Error("bc: --init-scale must be finite (< 0: per family)");
+  if (backbone_learner < 0) throw Error("bc: --backbone-learner must be >= 0");
+  if (hidden.empty() || hidden.size() > kMaxBcLayers)
+    throw Error("bc: --hidden needs 1.." + std::to_string(kMaxBcLayers) + " widths");
+  for (int64_t h : hidden)
+    if (h < 1 || h > kMaxBcWidth)
+      throw Error("bc: --hidden widths must be in 1.." + std::to_string(kMaxBcWidth));
 }
 
 std::vector<int64_t> CheckpointHidden(const std::string& path,
                                       const std::vector<int64_t>& fallback) {
   const h5::File f = h5::File::OpenReadOnly(path);
-  if (H5Aexists_by_name(f.id(), "/", "policy_hidden", H5P_DEFAULT) <= 0) return fallback;
+  if (!f.HasAttribute("/", "policy_hidden")) return fallback;
+  const std::string text = f.ReadStringAttribute("/", "policy_hidden");
   std::vector<int64_t> hidden;
-  std::stringstream s(f.ReadStringAttribute("/", "policy_hidden"));
-  for (std::string item; std::getline(s, item, ',');) hidden.push_back(std::stoll(item));
+  std::stringstream s(text);
+  for (std::string item; std::getline(s, item, ',');) {
+    int64_t width = 0;
+    const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), width);
+    if (ec != std::errc() || end != item.data() + item.size() || width < 1 || width > kMaxBcWidth)
+      f.Fail("/", "attribute 'policy_hidden' = '" + text + "' is not a list of widths in 1.." +
+                      std::to_string(kMaxBcWidth));
+    hidden.push_back(width);
+  }
+  if (hidden.empty() || hidden.size() > kMaxBcLayers)
+    f.Fail("/", "attribute 'policy_hidden' = '" + text + "' has no or too many widths");
   return hidden;
+}
+
+int RequireFamilyDims(const std::string& family, double param, int64_t obs_dim,
+                      int64_t act_dim, const std::string& what) {
+  sim::BatchSim sim({family, {param}, 0, 1, {}, ""});  // checks the family and the parameter
+  if (sim.obs_dim() != obs_dim || sim.act_dim() != act_dim)
+    throw Error(what + " has obs_dim " + std::to_string(obs_dim) + ", act_dim " +
+                std::to_string(act_dim) + ", but family " + family + " has " +
+                std::to_string(sim.obs_dim()) + ", " + std::to_string(sim.act_dim()));
+  return sim.horizon();
 }
 
 std::unique_ptr<nn::ApbPolicy> MakeBcPolicy(const BcConfig& config, const std::string& family,
@@ -127,12 +160,19 @@ double BcLoss(const nn::ApbPolicy& policy, const storage::Dataset& demos) {
 std::vector<double> EvaluatePolicy(const nn::ApbPolicy& policy, const std::string& family,
                                    double param, int horizon, int episodes, uint64_t seed,
                                    int num_threads) {
-  if (episodes < 1) throw Error("bc: --eval-episodes must be >= 1");
+  if (episodes < 1 || episodes > kMaxEvalEpisodes)
+    throw Error("bc: --eval-episodes must be in 1.." + std::to_string(kMaxEvalEpisodes));
+  if (num_threads < 0) throw Error("bc: --threads must be >= 0 (0: all cores)");
   sim::BatchSimConfig sc{family, std::vector<double>(episodes, param), seed, num_threads, {}, ""};
   sim::BatchSim sim(sc);
   if (horizon < 1 || horizon > sim.horizon())
     throw Error("bc: --eval-horizon must be in 1.." + std::to_string(sim.horizon()));
   const int n = sim.num_envs(), ds = sim.obs_dim(), da = sim.act_dim();
+  // a policy of other widths would read past its action buffer in Step
+  if (policy.config().obs_dim != ds || policy.config().act_dim != da || policy.config().num_tasks != 1)
+    throw Error("bc: the policy (obs_dim " + std::to_string(policy.config().obs_dim) +
+                ", act_dim " + std::to_string(policy.config().act_dim) +
+                ") does not fit family " + family);
   nn::ApbPolicyCache cache = policy.MakeCache(n);
   std::vector<double> ret(n, 0.0);  // (episodes)
   std::vector<uint8_t> done(n, 0);  // (episodes)

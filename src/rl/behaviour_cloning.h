@@ -20,6 +20,13 @@ float BcLearningRate(const std::string& family);
 // others 0.001.
 float AdapterInitScale(const std::string& family);
 
+// Limits of the flags (and of widths read from files) that size allocations.
+inline constexpr int kMaxBcBatch = 1 << 20;
+inline constexpr int64_t kMaxBcUpdates = int64_t{1} << 32;
+inline constexpr size_t kMaxBcLayers = 16;
+inline constexpr int64_t kMaxBcWidth = 1 << 16;
+inline constexpr int kMaxEvalEpisodes = 1 << 16;
+
 struct BcConfig {
   std::string mode = "apb";        // "apb": frozen backbone, train g, h; "full": all trainable
   uint64_t seed = 0;
@@ -38,9 +45,15 @@ std::unique_ptr<nn::ApbPolicy> MakeBcPolicy(const BcConfig& config, const std::s
                                             int64_t obs_dim, int64_t act_dim,
                                             const std::string& backbone_path);
 
-// Backbone widths recorded in a policy file ("policy_hidden"), else `fallback`.
+// Backbone widths recorded in a policy file ("policy_hidden"), else `fallback`; throws naming
+// the file and attribute for anything but 1..kMaxBcLayers widths in 1..kMaxBcWidth.
 std::vector<int64_t> CheckpointHidden(const std::string& path,
                                       const std::vector<int64_t>& fallback);
+
+// Throws naming `what` (e.g. "demos.h5") unless family `family` with task parameter `param`
+// exists and has these observation and action widths; returns the family's horizon.
+int RequireFamilyDims(const std::string& family, double param, int64_t obs_dim,
+                      int64_t act_dim, const std::string& what);
 
 struct BcResult {
   std::vector<int64_t> steps;  // (L) update index of each logged loss

@@ -58,9 +58,12 @@ void RunRound(const nn::ApbPolicy& policy, int h, sim::BatchSim& sim,
 }  // namespace
 
 void CollectConfig::Validate() const {
-  if (transitions < 1) throw Error("collect: --transitions must be >= 1");
+  if (transitions < 1 || transitions > kMaxCollectTransitions)
+    throw Error("collect: --transitions must be in 1.." + std::to_string(kMaxCollectTransitions));
   if (horizon < 0) throw Error("collect: --horizon must be >= 1 (0: the family's)");
-  if (num_envs < 1) throw Error("collect: --envs must be >= 1");
+  if (num_envs < 1 || num_envs > kMaxCollectEnvs)
+    throw Error("collect: --envs must be in 1.." + std::to_string(kMaxCollectEnvs));
+  if (num_threads < 0) throw Error("collect: --threads must be >= 0 (0: all cores)");
 }
 
 CollectStats Collect(const nn::ApbPolicy& policy, const CollectConfig& config,

@@ -16,6 +16,10 @@
 
 namespace apb::rl {
 
+// Flag limits: the round buffers hold num_envs x horizon rows.
+inline constexpr int64_t kMaxCollectTransitions = int64_t{1} << 40;
+inline constexpr int kMaxCollectEnvs = 1 << 12;
+
 struct CollectConfig {
   std::string family;
   double param = 0.0;

@@ -10,6 +10,7 @@
 
 #include "common/atomic_file.h"
 #include "common/error.h"
+#include "common/file_checks.h"
 #include "rl/behaviour_cloning.h"
 #include "rl/policy_file.h"
 #include "storage/dataset.h"
@@ -44,6 +45,7 @@ void WriteResult(const BcFlags& f, const storage::Dataset& demos, const rl::BcRe
     h.WriteAttribute("/", "updates", f.config.updates);
     h.WriteAttribute("/", "batch", static_cast<int64_t>(f.config.batch));
     h.WriteAttribute("/", "code_version", APB_VERSION);
+    h.Close();
   });
 }
 
@@ -52,6 +54,21 @@ void Run(BcFlags& f, CLI::App* cmd) {
   c.Validate();
   if (c.mode == "apb" && f.backbone.empty()) throw Error("bc: --mode apb needs --backbone");
   const storage::Dataset demos = storage::ReadDataset(f.demos);
+  // before training: demos of another width would fail only afterwards, or overrun a buffer
+  const int horizon = rl::RequireFamilyDims(demos.info.task_family, demos.info.task_param,
+                                            demos.info.obs_dim, demos.info.act_dim,
+                                            "bc: --demos " + f.demos);
+  if (f.eval_horizon < 1 || f.eval_horizon > horizon)
+    throw Error("bc: --eval-horizon must be in 1.." + std::to_string(horizon));
+  if (f.eval_episodes < 1 || f.eval_episodes > rl::kMaxEvalEpisodes)
+    throw Error("bc: --eval-episodes must be in 1.." + std::to_string(rl::kMaxEvalEpisodes));
+  if (f.threads < 0) throw Error("bc: --threads must be >= 0 (0: all cores)");
+  // the outputs, before hours of training: a directory we can write, files we may replace
+  std::error_code ec;
+  std::filesystem::create_directories(f.out, ec);
+  if (ec || !std::filesystem::is_directory(f.out))
+    throw Error("bc: cannot create the output directory " + f.out + ": " + ec.message());
+  for (const char* name : {"/policy.h5", "/bc.h5"}) RequireReplaceable(f.out + name, "bc");
   if (c.mode == "apb" && !cmd->count("--hidden")) c.hidden = rl::CheckpointHidden(f.backbone, c.hidden);
   auto policy = rl::MakeBcPolicy(c, demos.info.task_family, demos.info.obs_dim,
                                  demos.info.act_dim, c.mode == "apb" ? f.backbone : "");
@@ -59,7 +76,6 @@ void Run(BcFlags& f, CLI::App* cmd) {
   const std::vector<double> returns =
       rl::EvaluatePolicy(*policy, demos.info.task_family, demos.info.task_param, f.eval_horizon,
                          f.eval_episodes, c.seed, f.threads);
-  std::filesystem::create_directories(f.out);
   rl::SavePolicy(f.out + "/policy.h5", *policy,
                  {policy->config(), demos.info.task_family, {demos.info.task_param}});
   WriteResult(f, demos, r, returns);

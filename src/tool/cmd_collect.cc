@@ -23,6 +23,7 @@ struct CollectFlags {
 };
 
 void Run(CollectFlags& f, CLI::App* cmd) {
+  f.config.Validate();  // the flags first: they cost nothing to check
   rl::LoadedPolicy loaded = rl::LoadPolicy(f.policy);
   const int tasks = loaded.info.config.num_tasks;
   if (f.learner < 0 || f.learner >= tasks)

@@ -2,6 +2,8 @@
 #include <algorithm>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -39,6 +41,15 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const apb::Error& e) {
     std::fprintf(stderr, "apb: error: %s\n", e.what());
+    return 1;
+  } catch (const std::bad_alloc&) {
+    // readers check sizes from files before allocating; what is left is a flag or a file
+    // that is simply too large for this machine's memory
+    std::fprintf(stderr, "apb: error: out of memory in 'apb %s' (a size given by a flag, "
+                 "preset or file too large for this machine?)\n", argc > 1 ? argv[1] : "");
+    return 1;
+  } catch (const std::filesystem::filesystem_error& e) {
+    std::fprintf(stderr, "apb: error: %s\n", e.what());  // names the path
     return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "apb: unexpected error: %s\n", e.what());
