@@ -1,6 +1,7 @@
 #include "rl/collect.h"
 
 #include <algorithm>
+#include <exception>
 #include <filesystem>
 
 #include "common/error.h"
@@ -167,7 +168,16 @@ void TransitionDumper::Add(const TransitionRows& r) {
 }
 
 void TransitionDumper::Close() {
-  for (auto& w : writers_) w->Close();
+  // every file is closed (or its partial file removed) even when an earlier one fails
+  std::exception_ptr first;
+  for (auto& w : writers_) {
+    try {
+      w->Close();
+    } catch (...) {
+      if (!first) first = std::current_exception();
+    }
+  }
+  if (first) std::rethrow_exception(first);
 }
 
 }  // namespace apb::rl

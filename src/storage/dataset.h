@@ -79,7 +79,8 @@ class DatasetWriter {
   void Add(std::span<const float> obs, std::span<const float> action,
            std::span<const float> reward, std::span<const float> next_obs,
            std::span<const uint8_t> terminal, std::span<const uint8_t> timeout, int64_t rows);
-  // Writes buffered rows and flushes the partial file.
+  // Writes buffered rows and flushes the partial file. A failed write (here or in Add)
+  // removes the partial file and leaves `path` as it was.
   void Flush();
   // Flush, final counts, sync to disk, rename onto the final path. No Add afterwards. On a
   // failure (a full disk) the partial file is removed and `path` is left as it was.
@@ -92,7 +93,11 @@ class DatasetWriter {
  private:
   DatasetWriter(std::string path, DatasetInfo info, h5::File file, int64_t chunk_rows);
   void OpenDatasets(bool create, const DatasetOptions& options);
-  void WriteBuffered();
+  void WriteBuffered();  // AppendBuffered, abandoning the file if it fails
+  void AppendBuffered();
+  // After a failed write (a full disk): closes everything, ignoring errors, and removes the
+  // partial file; the writer refuses further use.
+  void Abandon() noexcept;
   std::array<h5::AppendableDataset*, 7> Datasets();
 
   std::string path_, partial_;

@@ -165,7 +165,7 @@ void DatasetWriter::Add(std::span<const float> obs, std::span<const float> actio
                         std::span<const uint8_t> terminal, std::span<const uint8_t> timeout,
                         int64_t rows) {
   const int64_t ds = info_.obs_dim, da = info_.act_dim;
-  if (closed_) throw Error("dataset: " + path_ + ": Add after Close");
+  if (closed_) throw Error("dataset: " + path_ + ": Add after Close or a failed write");
   if (static_cast<int64_t>(obs.size()) != rows * ds ||
       static_cast<int64_t>(next_obs.size()) != rows * ds ||
       static_cast<int64_t>(action.size()) != rows * da ||
@@ -205,6 +205,15 @@ void DatasetWriter::Add(std::span<const float> obs, std::span<const float> actio
 
 // Capacities stay reserved (clear keeps them), so Add never allocates.
 void DatasetWriter::WriteBuffered() {
+  try {
+    AppendBuffered();
+  } catch (...) {
+    Abandon();
+    throw;
+  }
+}
+
+void DatasetWriter::AppendBuffered() {
   obs_ds_.Append(obs_.data(), buffered_);
   next_obs_ds_.Append(next_obs_.data(), buffered_);
   action_ds_.Append(action_.data(), buffered_);
@@ -220,12 +229,26 @@ void DatasetWriter::WriteBuffered() {
 }
 
 void DatasetWriter::Flush() {
+  if (closed_) throw Error("dataset: " + path_ + ": Flush after Close or a failed write");
   WriteBuffered();
-  h5::SetIntAttribute(file_, "/", "num_transitions", committed_);
-  h5::SetIntAttribute(file_, "/", "num_episodes", episodes_);
-  for (h5::AppendableDataset* d : Datasets()) d->WriteChecksum();
-  if (!file_.checksummed()) h5::SetStringAttribute(file_, "/", "integrity", "crc32c");
-  h5::Flush(file_);
+  try {
+    h5::SetIntAttribute(file_, "/", "num_transitions", committed_);
+    h5::SetIntAttribute(file_, "/", "num_episodes", episodes_);
+    for (h5::AppendableDataset* d : Datasets()) d->WriteChecksum();
+    if (!file_.checksummed()) h5::SetStringAttribute(file_, "/", "integrity", "crc32c");
+    h5::Flush(file_);
+  } catch (...) {
+    Abandon();
+    throw;
+  }
+}
+
+void DatasetWriter::Abandon() noexcept {
+  closed_ = true;
+  for (h5::AppendableDataset* d : Datasets()) *d = h5::AppendableDataset();
+  file_.Abandon();
+  std::error_code ignored;
+  std::filesystem::remove(partial_, ignored);  // frees the space; `path` keeps its content
 }
 
 std::array<h5::AppendableDataset*, 7> DatasetWriter::Datasets() {
@@ -235,17 +258,14 @@ std::array<h5::AppendableDataset*, 7> DatasetWriter::Datasets() {
 
 void DatasetWriter::Close() {
   if (closed_) return;
+  Flush();
   closed_ = true;
   try {
-    Flush();
     h5::SetIntAttribute(file_, "/", "complete", 1);
     for (h5::AppendableDataset* d : Datasets()) d->Close();
     file_.Close();  // flushed, synced and closed before the rename, each step checked
   } catch (...) {
-    // a full disk: drop the partial file (it frees the space); `path` keeps its old content
-    { h5::File quiet = std::move(file_); }
-    std::error_code ignored;
-    std::filesystem::remove(partial_, ignored);
+    Abandon();  // a full disk
     throw;
   }
   std::error_code ec;

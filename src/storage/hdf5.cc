@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <exception>
 
 #include "common/atomic_file.h"
 #include "common/error.h"
@@ -105,7 +106,8 @@ void File::CloseInDestructor() noexcept {
     id_.Reset();
     return;
   }
-  if (!id_.Close()) {
+  // while an exception unwinds, that exception is the report; otherwise nobody would know
+  if (!id_.Close() && std::uncaught_exceptions() == 0) {
     std::fprintf(stderr, "apb: hdf5: %s: closing the file failed (disk full?)\n", path_.c_str());
     CloseFailures::Report(path_, "H5Fclose failed (disk full?)");
   }

@@ -64,6 +64,8 @@ class File {
   // Writes everything cached, syncs the file to disk and closes it, checking each step (a full
   // disk fails here, naming the file). Read-only files are just closed. No use afterwards.
   void Close();
+  // Closes a file that is about to be deleted, ignoring any failure.
+  void Abandon() noexcept { id_.Reset(); }
 
   const std::string& path() const { return path_; }
   hid_t id() const { return id_.get(); }

@@ -7,3 +7,4 @@ apb_add_test(storage_param_checkpoint_test SOURCES param_checkpoint_test.cc LIBS
 apb_add_test(storage_dataset_reader_test SOURCES dataset_reader_test.cc LIBS apb_storage)
 # every file kind apb reads, the policy file of src/rl included
 apb_add_test(storage_fuzz_test SOURCES fuzz_test.cc LIBS apb_rl)
+apb_add_test(storage_disk_full_test SOURCES disk_full_test.cc LIBS apb_rl)
