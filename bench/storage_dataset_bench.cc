@@ -1,7 +1,9 @@
-// Dataset write/read throughput for 1 M transitions (obs 17, act 6) per layout choice, and the
-// cost of --dump on a 30-learner TD3 run's simulation (random actions, so nothing but
-// stepping and dumping is timed; the baseline is the same run without the sink).
+// Dataset write/read throughput for 1 M transitions (obs 17, act 6) per layout choice (every
+// layout carries the CRC-32C of each dataset's values, docs/datasets.md), the CRC alone over
+// the same bytes, and the cost of --dump on a 30-learner TD3 run's simulation (random actions,
+// so nothing but stepping and dumping is timed; the baseline is the same run without the sink).
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 
@@ -10,6 +12,7 @@
 #include "common/rng.h"
 #include "rl/collect.h"
 #include "rl/td3_trainer.h"
+#include "storage/crc32c.h"
 #include "storage/dataset.h"
 
 namespace apb {
@@ -45,7 +48,13 @@ struct Data {
   }
 };
 
-std::string PathOf(int i) { return "/tmp/apb_bench_" + std::string(kLayouts[i]) + ".h5"; }
+// Files go to $APB_BENCH_DIR (default /tmp): a tmpfs there (/dev/shm) leaves out the disk,
+// whose speed is what fsync at Close waits for.
+std::string BenchDir() {
+  const char* dir = std::getenv("APB_BENCH_DIR");
+  return dir ? dir : "/tmp";
+}
+std::string PathOf(int i) { return BenchDir() + "/apb_bench_" + std::string(kLayouts[i]) + ".h5"; }
 
 // Adds the data in blocks of kBlock rows, as a collector would.
 void WriteFile(int layout) {
@@ -66,6 +75,21 @@ void BM_Write(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * kRows);
   state.counters["MiB"] = std::filesystem::file_size(PathOf(layout)) / 1048576.0;
   state.SetLabel(kLayouts[layout]);
+}
+
+// The integrity the default layout adds: CRC-32C over all values of the 1 M transitions
+// (obs, next_obs, actions, rewards, flags: 161 MiB), as the writer computes it chunk by chunk.
+void BM_Crc32c(benchmark::State& state) {
+  static const Data d;
+  uint32_t crc = 0;
+  for (auto _ : state) {
+    for (const std::vector<float>* v : {&d.obs, &d.next_obs, &d.act, &d.rew})
+      crc = storage::Crc32c(crc, v->data(), v->size() * sizeof(float));
+    crc = storage::Crc32c(crc, d.term.data(), d.term.size());
+    crc = storage::Crc32c(crc, d.trunc.data(), d.trunc.size());
+    benchmark::DoNotOptimize(crc);
+  }
+  state.SetItemsProcessed(state.iterations() * kRows);
 }
 
 void BM_Read(benchmark::State& state) {
@@ -91,7 +115,7 @@ void BM_Td3Dump(benchmark::State& state) {
     rl::Td3Trainer t(r);
     std::unique_ptr<rl::TransitionDumper> d;
     if (dump) {
-      d = std::make_unique<rl::TransitionDumper>("/tmp/apb_bench_dump.h5", r.family, r.params, 0,
+      d = std::make_unique<rl::TransitionDumper>(BenchDir() + "/apb_bench_dump.h5", r.family, r.params, 0,
                                                  17, 6, 1000);
       t.set_transition_sink([&](const rl::TransitionRows& rows) { d->Add(rows); });
     }
@@ -113,7 +137,7 @@ void BM_Dumper(benchmark::State& state) {
       rew(kLearners, 1.0f);
   const std::vector<uint8_t> term(kLearners), trunc(kLearners);
   for (auto _ : state) {
-    rl::TransitionDumper d("/tmp/apb_bench_dumper.h5", "cheetah-vel", params, 0, kObs, kAct, 200,
+    rl::TransitionDumper d(BenchDir() + "/apb_bench_dumper.h5", "cheetah-vel", params, 0, kObs, kAct, 200,
                            storage::DatasetOptions::FromLayout(kLayouts[layout]));
     for (int t = 0; t < kSteps; ++t)
       d.Add({t + 1, kLearners, int(kObs), int(kAct), obs, act, rew, obs, term, trunc});
@@ -125,6 +149,7 @@ void BM_Dumper(benchmark::State& state) {
 
 BENCHMARK(BM_Write)->DenseRange(0, 7)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_Read)->DenseRange(0, 7)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Crc32c)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_Td3Dump)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_Dumper)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(5);
 

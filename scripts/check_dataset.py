@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Reads an apb dataset with h5py exactly as a D4RL user would and checks the documented
 layout (docs/datasets.md): keys, dtypes, shapes, attributes, each dataset's filters against the
-`layout` attribute, episode starts.
+`layout` attribute, episode starts, and each dataset's `crc32c` attribute against its values
+(recomputed here independently of apb's C++ for files of up to 4 MiB of values).
 
 usage: /usr/bin/python3 scripts/check_dataset.py FILE [N OBS_DIM ACT_DIM]
 Exit 0: the file matches; 1: it does not (reason on stderr); 2: usage; 3: h5py/numpy missing.
@@ -41,6 +42,27 @@ def text(a):
     return a.decode() if isinstance(a, bytes) else str(a)
 
 
+def crc32c_table():
+    table = []
+    for i in range(256):
+        c = i
+        for _ in range(8):
+            c = (c >> 1) ^ 0x82F63B78 if c & 1 else c >> 1
+        table.append(c)
+    return table
+
+
+def crc32c(data, table=crc32c_table()):
+    """CRC-32C (Castagnoli) of bytes, as storage/crc32c.cc computes it."""
+    c = 0xFFFFFFFF
+    for b in data:
+        c = table[(c ^ b) & 0xFF] ^ (c >> 8)
+    return c ^ 0xFFFFFFFF
+
+
+CRC_LIMIT = 4 << 20  # bytes of values the pure-Python CRC checks (about a second)
+
+
 def main():
     if len(sys.argv) not in (2, 5):
         print(__doc__, file=sys.stderr)
@@ -70,6 +92,18 @@ def main():
                 fail(f"'{key}': filters {filters(d)}, but attribute 'layout' is {layout}")
         if text(f.attrs["format"]) != "apb-dataset" or int(f.attrs["complete"]) != 1:
             fail("not a complete apb-dataset")
+        if text(f.attrs.get("integrity", b"")) != "crc32c":
+            fail("attribute 'integrity' is not 'crc32c'")
+        checked = 0
+        for key in want:
+            if "crc32c" not in f[key].attrs:
+                fail(f"'{key}': attribute 'crc32c' missing")
+            values = f[key][()]
+            raw = values.astype(values.dtype.newbyteorder("<")).tobytes()
+            if checked + len(raw) <= CRC_LIMIT:
+                checked += len(raw)
+                if crc32c(raw) != int(f[key].attrs["crc32c"]):
+                    fail(f"'{key}': values do not match attribute 'crc32c'")
         ends = np.logical_or(f["terminals"][:], f["timeouts"][:])
         starts = np.concatenate([[0], np.nonzero(ends[:-1])[0] + 1]) if n else np.zeros(0)
         if not np.array_equal(starts, f["episode_starts"][:]):
@@ -77,7 +111,8 @@ def main():
         for key in ("observations", "next_observations", "actions", "rewards"):
             if not np.all(np.isfinite(f[key][:])):
                 fail(f"'{key}' has non-finite values")
-    print(f"check_dataset: {sys.argv[1]}: ok ({n} transitions, layout {layout})")
+    print(f"check_dataset: {sys.argv[1]}: ok ({n} transitions, layout {layout}, "
+          f"{checked} bytes CRC-checked)")
 
 
 main()

@@ -7,6 +7,7 @@
 
 #include "common/error.h"
 #include "storage/dataset.h"
+#include "storage/finite.h"
 
 namespace apb::storage {
 namespace {
@@ -16,10 +17,9 @@ using h5::DType;
 // Observations, actions and rewards are real numbers; NaN or Inf in them is damage.
 void RequireFinite(const h5::File& f, const char* name, const std::vector<float>& v,
                    int64_t cols) {
-  for (size_t i = 0; i < v.size(); ++i)
-    if (!std::isfinite(v[i]))
-      f.Fail(name, "row " + std::to_string(i / cols) + " holds " + std::to_string(v[i]) +
-                       " (not finite)");
+  if (const int64_t i = FirstNonFinite(v); i >= 0)
+    f.Fail(name, "row " + std::to_string(i / cols) + " holds " + std::to_string(v[i]) +
+                     " (not finite)");
 }
 
 void CheckEpisodeStarts(const h5::File& f, const Dataset& d) {

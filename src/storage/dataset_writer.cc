@@ -1,7 +1,6 @@
 // DatasetWriter: buffered appends to the extendible datasets of a partial file, renamed into
 // place on Close (see dataset.h for the crash-safety argument).
 #include <algorithm>
-#include <cmath>
 #include <filesystem>
 #include <tuple>
 
@@ -9,6 +8,7 @@
 #include "common/file_checks.h"
 #include "storage/crc32c.h"
 #include "storage/dataset.h"
+#include "storage/finite.h"
 
 namespace apb::storage {
 namespace {
@@ -28,9 +28,8 @@ void WriteInfo(const DatasetInfo& info, h5::File& f) {
 
 // The first row of (rows x cols) `v` with a non-finite value, or -1.
 int64_t FirstNonFiniteRow(std::span<const float> v, int64_t cols) {
-  for (size_t i = 0; i < v.size(); ++i)
-    if (!std::isfinite(v[i])) return static_cast<int64_t>(i) / cols;
-  return -1;
+  const int64_t i = FirstNonFinite(v);
+  return i < 0 ? -1 : i / cols;
 }
 
 // Refuses a special file or symbolic link under the final or the partial name; removes a

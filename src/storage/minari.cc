@@ -2,7 +2,6 @@
 
 #include <sys/stat.h>
 
-#include <cmath>
 #include <filesystem>
 #include <regex>
 #include <sstream>
@@ -10,6 +9,7 @@
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/file_checks.h"
+#include "storage/finite.h"
 #include "storage/hdf5_append.h"
 
 namespace apb::storage {
@@ -131,8 +131,7 @@ void CheckExportable(const Dataset& d, const std::string& id) {
   if (d.episode_starts.empty()) throw Error("minari: the dataset has no episodes");
   for (const std::vector<float>* v :
        {&d.observations, &d.next_observations, &d.actions, &d.rewards})
-    for (float x : *v)
-      if (!std::isfinite(x)) throw Error("minari: the dataset holds non-finite values");
+    if (!AllFinite(*v)) throw Error("minari: the dataset holds non-finite values");
   // both loaders' dataset-id rules: Minari 0.4 (env-dataset-vN, no namespace) and 0.5
   // ((namespace/)name-vN, name of word characters and '-')
   static const std::regex kId("[A-Za-z0-9_]+-[A-Za-z0-9_-]+-v[0-9]+");

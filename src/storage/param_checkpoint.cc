@@ -6,6 +6,7 @@
 
 #include "common/atomic_file.h"
 #include "common/error.h"
+#include "storage/finite.h"
 #include "storage/hdf5.h"
 
 namespace apb::storage {
@@ -29,7 +30,7 @@ void ReadTensor(const h5::File& file, const std::string& name, const nn::TensorI
                 bool check_finite, std::vector<Staged>& staged) {
   std::vector<float> data(t.size);
   file.Read<float>(name, ToShape(t.shape), std::span<float>(data));
-  if (check_finite && !std::all_of(data.begin(), data.end(), [](float x) { return std::isfinite(x); })) {
+  if (check_finite && !AllFinite(data)) {
     file.Fail(name, "holds non-finite values (corrupt data)");
   }
   staged.push_back({dst, std::move(data)});

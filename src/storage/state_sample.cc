@@ -1,22 +1,11 @@
 #include "storage/state_sample.h"
 
-#include <algorithm>
-#include <cmath>
-
 #include "common/atomic_file.h"
 #include "common/error.h"
+#include "storage/finite.h"
 #include "storage/hdf5.h"
 
 namespace apb::storage {
-namespace {
-
-// The index of the first non-finite value, or -1.
-int64_t FirstNonFinite(const std::vector<float>& v) {
-  const auto it = std::find_if(v.begin(), v.end(), [](float x) { return !std::isfinite(x); });
-  return it == v.end() ? -1 : it - v.begin();
-}
-
-}  // namespace
 
 void WriteStateSample(const std::string& path, const StateSample& s) {
   if (s.num_tasks < 1 || s.per_task < 1 || s.obs_dim < 1 ||

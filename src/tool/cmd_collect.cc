@@ -66,7 +66,8 @@ void RegisterCollect(CLI::App& app) {
   cmd->add_option("--threads", f->config.num_threads, "worker threads (0: all cores)");
   cmd->add_option("--compression", f->compression, "none, gzipN or shuffle-gzipN (default none)");
   cmd->add_flag("--checksum", f->checksum,
-                "Fletcher-32 checksum per chunk: flipped bytes fail on read (slower writes)");
+                "also HDF5's Fletcher-32 per chunk, which h5py verifies (apb's CRC-32C of every "
+                "dataset is always on; slower writes)");
   cmd->add_option("--out", f->out, "output dataset file (.h5)")->required();
   cmd->callback([f, cmd] { Run(*f, cmd); });
 }

@@ -8,3 +8,4 @@ apb_add_test(storage_dataset_reader_test SOURCES dataset_reader_test.cc LIBS apb
 # every file kind apb reads, the policy file of src/rl included
 apb_add_test(storage_fuzz_test SOURCES fuzz_test.cc LIBS apb_rl)
 apb_add_test(storage_disk_full_test SOURCES disk_full_test.cc LIBS apb_rl)
+apb_add_test(storage_crc32c_test SOURCES crc32c_test.cc LIBS apb_storage)

@@ -103,6 +103,18 @@ TEST(DatasetTest, H5pyReadsExactlyTheDocumentedLayout) {
     f.Write<float>("extra", x, {1});
   }
   EXPECT_NE(check(path, "2>/dev/null"), 0);
+  // and a value changed without its crc32c (the checker computes the CRC itself)
+  WriteDataset(path, MakeData(50, 17, 6));
+  {
+    h5::File f = h5::File::OpenReadWrite(path);
+    h5::Id ds = f.OpenDataset("rewards");
+    const hsize_t at[1] = {7}, one[1] = {1};
+    h5::Id space(H5Dget_space(ds.get()), H5Sclose), mem(H5Screate_simple(1, one, nullptr), H5Sclose);
+    H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, at, nullptr, one, nullptr);
+    const float x = 42.0f;
+    ASSERT_GE(H5Dwrite(ds.get(), H5T_NATIVE_FLOAT, mem.get(), space.get(), H5P_DEFAULT, &x), 0);
+  }
+  EXPECT_NE(check(path, "50 17 6 2>/dev/null"), 0);
 }
 
 // Flipped data bytes fail on read in every layout: each dataset's CRC-32C is checked by the

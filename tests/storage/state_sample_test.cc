@@ -1,6 +1,8 @@
 // Replay-state samples: round trip, and a wrong shape named with the file.
 #include "storage/state_sample.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "common/error.h"
@@ -39,6 +41,25 @@ TEST(StateSampleTest, WrongShapeIsRejectedWithTheFileName) {
     EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("states"), std::string::npos) << e.what();
   }
+}
+
+// A NaN state made the coverage report call everything in-distribution (issue 18, defect 6).
+TEST(StateSampleTest, NonFiniteStatesAreRefusedNamingTheState) {
+  const std::string path = testing::TempDir() + "/states_nan.h5";
+  std::vector<float> v(2 * 3 * 4, 1.0f);
+  v[(1 * 3 + 2) * 4 + 1] = std::nanf("");  // task 1, state 2
+  {
+    h5::File f = h5::File::Create(path);
+    f.Write<float>("states", v, {2, 3, 4});  // with a valid CRC: only the value is wrong
+    f.Close();
+  }
+  try {
+    ReadStateSample(path);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("task 1, state 2"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(WriteStateSample(path, {2, 3, 4, v}), Error);
 }
 
 }  // namespace
