@@ -21,33 +21,24 @@ hsize_t Count(const Shape& shape) {
   return n;
 }
 
+// For each element type: its native memory type, what apb stores (the little-endian standard
+// type, the native one on x86-64), and its name in errors.
 template <class T>
-hid_t MemType();
-template <> hid_t MemType<float>() { return H5T_NATIVE_FLOAT; }
-template <> hid_t MemType<double>() { return H5T_NATIVE_DOUBLE; }
-template <> hid_t MemType<int32_t>() { return H5T_NATIVE_INT32; }
-template <> hid_t MemType<int64_t>() { return H5T_NATIVE_INT64; }
-template <> hid_t MemType<uint8_t>() { return H5T_NATIVE_UINT8; }
-template <> hid_t MemType<uint64_t>() { return H5T_NATIVE_UINT64; }
-
-// What apb stores for T: the little-endian standard types (the native ones on x86-64).
-template <class T>
-hid_t FileType();
-template <> hid_t FileType<float>() { return H5T_IEEE_F32LE; }
-template <> hid_t FileType<double>() { return H5T_IEEE_F64LE; }
-template <> hid_t FileType<int32_t>() { return H5T_STD_I32LE; }
-template <> hid_t FileType<int64_t>() { return H5T_STD_I64LE; }
-template <> hid_t FileType<uint8_t>() { return H5T_STD_U8LE; }
-template <> hid_t FileType<uint64_t>() { return H5T_STD_U64LE; }
-
-template <class T>
-const char* TypeName();
-template <> const char* TypeName<float>() { return "float32"; }
-template <> const char* TypeName<double>() { return "float64"; }
-template <> const char* TypeName<int32_t>() { return "int32"; }
-template <> const char* TypeName<int64_t>() { return "int64"; }
-template <> const char* TypeName<uint8_t>() { return "uint8"; }
-template <> const char* TypeName<uint64_t>() { return "uint64"; }
+struct Stored;
+#define APB_H5_STORED(T, MEM, FILE, NAME)          \
+  template <>                                      \
+  struct Stored<T> {                               \
+    static hid_t Mem() { return MEM; }             \
+    static hid_t File() { return FILE; }           \
+    static constexpr const char* kName = NAME;     \
+  };
+APB_H5_STORED(float, H5T_NATIVE_FLOAT, H5T_IEEE_F32LE, "float32")
+APB_H5_STORED(double, H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, "float64")
+APB_H5_STORED(int32_t, H5T_NATIVE_INT32, H5T_STD_I32LE, "int32")
+APB_H5_STORED(int64_t, H5T_NATIVE_INT64, H5T_STD_I64LE, "int64")
+APB_H5_STORED(uint8_t, H5T_NATIVE_UINT8, H5T_STD_U8LE, "uint8")
+APB_H5_STORED(uint64_t, H5T_NATIVE_UINT64, H5T_STD_U64LE, "uint64")
+#undef APB_H5_STORED
 
 // The 1.10 file format: checksummed object headers, chunk indexes and superblock.
 Id CreateAccessList() {
@@ -212,12 +203,12 @@ void File::Write(const std::string& name, std::span<const T> data, const Shape& 
   }
   CreateParents(name);
   Id space(H5Screate_simple(static_cast<int>(shape.size()), shape.data(), nullptr), H5Sclose);
-  Id ds(H5Dcreate2(id(), name.c_str(), FileType<T>(), space.get(), H5P_DEFAULT, H5P_DEFAULT,
+  Id ds(H5Dcreate2(id(), name.c_str(), Stored<T>::File(), space.get(), H5P_DEFAULT, H5P_DEFAULT,
                    H5P_DEFAULT),
         H5Dclose);
   if (!ds.valid()) Fail(name, "cannot create dataset (exists already?)");
   if (!data.empty() &&
-      H5Dwrite(ds.get(), MemType<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0) {
+      H5Dwrite(ds.get(), Stored<T>::Mem(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0) {
     Fail(name, "write failed (disk full?)");
   }
   WriteChecksum(*this, name, ds.get(), storage::Crc32c(0, data.data(), data.size_bytes()));
@@ -232,9 +223,9 @@ void File::Read(const std::string& name, const Shape& shape, std::span<T> out) c
     Fail(name, "shape " + ShapeString(actual) + ", expected " + ShapeString(shape));
   }
   if (out.size() != Count(shape)) Fail(name, "output buffer size does not match the shape");
-  RequireType(*this, name, ds.get(), FileType<T>(), TypeName<T>());
+  RequireType(*this, name, ds.get(), Stored<T>::File(), Stored<T>::kName);
   RequireStorage(*this, name, ds.get(), out.size(), sizeof(T));
-  ReadVerified(*this, name, ds.get(), MemType<T>(), out.data(), out.size_bytes());
+  ReadVerified(*this, name, ds.get(), Stored<T>::Mem(), out.data(), out.size_bytes());
 }
 
 template <class T>
@@ -242,7 +233,7 @@ std::vector<T> File::ReadAll(const std::string& name, Shape* shape) const {
   Id ds = OpenDataset(name);
   Shape actual = h5::DatasetShape(*this, name, ds.get());
   const hsize_t n = Count(actual);
-  RequireType(*this, name, ds.get(), FileType<T>(), TypeName<T>());
+  RequireType(*this, name, ds.get(), Stored<T>::File(), Stored<T>::kName);
   RequireStorage(*this, name, ds.get(), n, sizeof(T));  // before allocating
   std::vector<T> out;
   try {
@@ -250,7 +241,7 @@ std::vector<T> File::ReadAll(const std::string& name, Shape* shape) const {
   } catch (const std::bad_alloc&) {
     Fail(name, "cannot allocate memory for " + ShapeString(actual) + " values");
   }
-  ReadVerified(*this, name, ds.get(), MemType<T>(), out.data(), n * sizeof(T));
+  ReadVerified(*this, name, ds.get(), Stored<T>::Mem(), out.data(), n * sizeof(T));
   if (shape != nullptr) *shape = std::move(actual);
   return out;
 }
