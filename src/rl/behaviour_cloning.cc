@@ -62,8 +62,9 @@ std::vector<int64_t> CheckpointHidden(const std::string& path,
                       std::to_string(kMaxBcWidth));
     hidden.push_back(width);
   }
-  if (hidden.empty() || hidden.size() > kMaxBcLayers)
-    f.Fail("/", "attribute 'policy_hidden' = '" + text + "' has no or too many widths");
+  if (hidden.empty() || hidden.size() > kMaxBcLayers || text.back() == ',')
+    f.Fail("/", "attribute 'policy_hidden' = '" + text + "' is not 1.." +
+                    std::to_string(kMaxBcLayers) + " comma-separated widths");
   return hidden;
 }
 

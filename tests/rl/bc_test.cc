@@ -2,12 +2,15 @@
 // trains only the adapters on a loaded, frozen backbone; one seed gives one result; bad flags.
 #include "rl/behaviour_cloning.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "common/error.h"
 #include "common/rng.h"
 #include "rl/policy_file.h"
 #include "sim/batch_sim.h"
+#include "storage/hdf5.h"
 
 namespace apb::rl {
 namespace {
@@ -100,6 +103,21 @@ TEST(BcTest, BadFlagsAreRejected) {
   c.mode = "apb";
   EXPECT_THROW(MakeBcPolicy(c, "point-reach", 3, 2, ""), Error);  // no --backbone
   EXPECT_THROW(MakeBcPolicy(c, "point-reach", 3, 2, "/nonexistent/backbone.h5"), Error);
+  // NaN compares false with everything: it used to pass as "per family" (issue 18, defect 10)
+  c = SmallConfig("full");
+  for (float bad : {std::nanf(""), -1e-3f, INFINITY}) {
+    c.learning_rate = bad;
+    EXPECT_THROW(c.Validate(), Error) << bad;
+  }
+  c = SmallConfig("full");
+  c.init_scale = std::nanf("");
+  EXPECT_THROW(c.Validate(), Error);
+  c = SmallConfig("full");
+  c.hidden = {100000, 100000};  // would allocate 40 GB
+  EXPECT_THROW(c.Validate(), Error);
+  c = SmallConfig("full");
+  c.batch = 1 << 30;
+  EXPECT_THROW(c.Validate(), Error);
   EXPECT_FLOAT_EQ(BcLearningRate("walker-rand-params"), 5e-4f);
   EXPECT_FLOAT_EQ(BcLearningRate("hopper-rand-params"), 1e-4f);
   EXPECT_FLOAT_EQ(BcLearningRate("cheetah-vel"), 1e-3f);
@@ -114,6 +132,42 @@ TEST(BcTest, EvaluationIsDeterministic) {
   ASSERT_EQ(a.size(), 3u);
   EXPECT_EQ(a, b);
   EXPECT_THROW(EvaluatePolicy(*policy, "point-reach", 0.5, 51, 3, 4), Error);
+}
+
+// Demonstrations of another width than the family's (issue 18, defect 3): refused by name
+// before training; evaluation of such a policy used to read past its action buffer.
+TEST(BcTest, DemosOfAnotherWidthThanTheFamilyAreRefusedBeforeTraining) {
+  sim::BatchSim probe({"point-reach", {0.5}, 0, 1, {}, ""});
+  EXPECT_EQ(RequireFamilyDims("point-reach", 0.5, 4, 2, "demos.h5"), probe.horizon());
+  try {
+    RequireFamilyDims("point-reach", 0.5, 4, 6, "demos.h5");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("demos.h5 has obs_dim 4, act_dim 6"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(RequireFamilyDims("point-reach", 99.0, 4, 2, "demos.h5"), Error);  // bad param
+  const BcConfig c = SmallConfig("full");
+  auto wide = MakeBcPolicy(c, "point-reach", 4, 6, "");
+  EXPECT_THROW(EvaluatePolicy(*wide, "point-reach", 0.5, 10, 2, 1, 1), Error);
+}
+
+// policy_hidden went through a bare std::stoll: "abc" ended the tool with an unnamed error.
+TEST(BcTest, ABadPolicyHiddenAttributeIsRefusedByName) {
+  const std::string path = ::testing::TempDir() + "/bc_hidden.h5";
+  for (const char* bad : {"abc", "32,", "0", "100000,100000", "32;32"}) {
+    {
+      h5::File f = h5::File::Create(path);
+      f.WriteAttribute("/", "policy_hidden", std::string(bad));
+      f.Close();
+    }
+    try {
+      CheckpointHidden(path, {256, 256});
+      ADD_FAILURE() << bad;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("policy_hidden"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "common/error.h"
+#include "storage/hdf5.h"
 
 namespace apb::rl {
 namespace {
@@ -48,6 +49,42 @@ TEST(PolicyFileTest, MissingOrForeignFilesAreRejectedByName) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
   }
+}
+
+// Sizes in a policy file are checked before a policy of that size is allocated (issue 18,
+// defect 7): widths beyond the limits, more parameters than the file can hold, a task count
+// that does not match the task parameters.
+TEST(PolicyFileTest, SizesFromTheFileAreCheckedBeforeAllocating) {
+  nn::ApbPolicyConfig c;
+  c.obs_dim = 5;
+  c.act_dim = 2;
+  c.hidden = {16};
+  nn::ApbPolicy pi(c);
+  const std::string path = testing::TempDir() + "/policy_sizes.h5";
+  auto expect = [&](const char* attr, const std::string& value, const std::string& message) {
+    SavePolicy(path, pi, {c, "point-reach", {0.25}});
+    {
+      h5::File f = h5::File::OpenReadWrite(path);
+      H5Adelete(f.id(), attr);
+      if (std::string(attr) == "policy_hidden" || std::string(attr) == "task_params")
+        f.WriteAttribute("/", attr, value);
+      else
+        f.WriteAttribute("/", attr, static_cast<int64_t>(std::stoll(value)));
+      f.Close();
+    }
+    try {
+      LoadPolicy(path);
+      ADD_FAILURE() << attr << " = " << value;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+    }
+  };
+  expect("policy_hidden", "100000,100000", "'policy_hidden' = 100000 is outside");
+  expect("policy_hidden", "4000,4000", "more than the file's");  // 16M parameters, 8 kB file
+  expect("policy_obs_dim", "1099511627776", "'policy_obs_dim'");
+  expect("policy_num_tasks", "3", "'task_params' has 1 values for 3 tasks");
+  expect("task_params", "nan", "not a list of numbers");
+  expect("policy_hidden", "16abc", "not a list of numbers");
 }
 
 }  // namespace
