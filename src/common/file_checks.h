@@ -67,6 +67,15 @@ inline void SyncFile(const std::string& path) {
   if (!ok) throw Error("cannot sync " + path + " to disk: " + std::strerror(err));
 }
 
+// Starts writing `path`'s dirty pages to disk without waiting, so that the SyncFile of many
+// files that follows overlaps their writes (a no-op where unsupported).
+inline void StartWriteback(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
+  if (fd < 0) return;
+  ::sync_file_range(fd, 0, 0, SYNC_FILE_RANGE_WRITE);
+  ::close(fd);
+}
+
 // fsync of the directory holding `path`, so that a rename into it survives a power cut.
 inline void SyncParentDirectory(const std::string& path) {
   const std::filesystem::path parent = std::filesystem::path(path).parent_path();

@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <exception>
 #include <filesystem>
+#include <set>
 
 #include "common/error.h"
+#include "common/file_checks.h"
 #include "sim/batch_sim.h"
 
 namespace apb::rl {
@@ -168,16 +170,26 @@ void TransitionDumper::Add(const TransitionRows& r) {
 }
 
 void TransitionDumper::Close() {
-  // every file is closed (or its partial file removed) even when an earlier one fails
+  // every file is closed (or its partial file removed) even when an earlier one fails; the
+  // disk writes of all files are started before the first sync waits, so the syncs overlap
   std::exception_ptr first;
-  for (auto& w : writers_) {
-    try {
-      w->Close();
-    } catch (...) {
-      if (!first) first = std::current_exception();
+  auto each = [&](auto&& step) {
+    for (auto& w : writers_) {
+      try {
+        step(*w);
+      } catch (...) {
+        if (!first) first = std::current_exception();
+      }
     }
-  }
+  };
+  each([](storage::DatasetWriter& w) { w.Seal(); });
+  if (!first) each([](storage::DatasetWriter& w) { StartWriteback(w.partial_path()); });
+  if (!first) each([](storage::DatasetWriter& w) { w.Commit(); });
   if (first) std::rethrow_exception(first);
+  std::set<std::filesystem::path> synced;  // one directory sync per directory, not per file
+  for (auto& w : writers_)
+    if (synced.insert(std::filesystem::path(w->path()).parent_path()).second)
+      SyncParentDirectory(w->path());
 }
 
 }  // namespace apb::rl

@@ -82,9 +82,16 @@ class DatasetWriter {
   // Writes buffered rows and flushes the partial file. A failed write (here or in Add)
   // removes the partial file and leaves `path` as it was.
   void Flush();
-  // Flush, final counts, sync to disk, rename onto the final path. No Add afterwards. On a
-  // failure (a full disk) the partial file is removed and `path` is left as it was.
+  // Flush, final counts, sync to disk, rename onto the final path, sync the directory: Seal,
+  // Commit and the directory sync. No Add afterwards. On a failure (a full disk) the partial
+  // file is removed and `path` is left as it was.
   void Close();
+  // The two halves of Close, for closing many files with overlapping disk writes
+  // (rl::TransitionDumper): Seal writes the final counts and closes the partial file; Commit
+  // syncs it and renames it onto `path` (the directory is the caller's to sync).
+  void Seal();
+  void Commit();
+  const std::string& partial_path() const { return partial_; }
 
   int64_t size() const { return committed_ + buffered_; }
   const DatasetInfo& info() const { return info_; }
@@ -106,7 +113,7 @@ class DatasetWriter {
   h5::AppendableDataset obs_ds_, next_obs_ds_, action_ds_, reward_ds_, terminal_ds_,
       timeout_ds_, starts_ds_;
   int64_t chunk_rows_, committed_ = 0, buffered_ = 0, episodes_ = 0;
-  bool episode_open_ = false, closed_ = false;
+  bool episode_open_ = false, closed_ = false, renamed_ = false;
   // rows not yet written, at most chunk_rows_ (capacity reserved once)
   std::vector<float> obs_, next_obs_;        // (chunk_rows x obs_dim)
   std::vector<float> action_;                // (chunk_rows x act_dim)

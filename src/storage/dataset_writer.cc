@@ -256,21 +256,37 @@ std::array<h5::AppendableDataset*, 7> DatasetWriter::Datasets() {
 }
 
 void DatasetWriter::Close() {
+  Seal();
+  Commit();
+  SyncParentDirectory(path_);
+}
+
+void DatasetWriter::Seal() {
   if (closed_) return;
   Flush();
   closed_ = true;
   try {
     h5::SetIntAttribute(file_, "/", "complete", 1);
     for (h5::AppendableDataset* d : Datasets()) d->Close();
-    file_.Close();  // flushed, synced and closed before the rename, each step checked
+    file_.Close();  // flushed and closed, each step checked
   } catch (...) {
     Abandon();  // a full disk
+    throw;
+  }
+}
+
+void DatasetWriter::Commit() {
+  if (renamed_) return;
+  try {
+    SyncFile(partial_);  // on disk before it takes the final name
+  } catch (...) {
+    Abandon();
     throw;
   }
   std::error_code ec;
   std::filesystem::rename(partial_, path_, ec);
   if (ec) throw Error("dataset: cannot rename " + partial_ + " to " + path_ + ": " + ec.message());
-  SyncParentDirectory(path_);
+  renamed_ = true;
 }
 
 void WriteDataset(const std::string& path, const Dataset& d, const DatasetOptions& options) {

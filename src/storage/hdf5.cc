@@ -1,7 +1,5 @@
 #include "storage/hdf5.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cstdio>
 #include <exception>
@@ -106,17 +104,9 @@ void File::CloseInDestructor() noexcept {
 
 void File::Close() {
   if (!id_.valid()) return;
-  if (writable_) {
-    if (H5Fflush(id(), H5F_SCOPE_LOCAL) < 0) {
-      id_.Close();  // what it can; the caller removes the file
-      Fail("/", "write failed (disk full?)");
-    }
-    int* fd = nullptr;
-    if (H5Fget_vfd_handle(id(), H5P_DEFAULT, reinterpret_cast<void**>(&fd)) >= 0 && fd &&
-        ::fsync(*fd) != 0) {
-      id_.Close();
-      Fail("/", "cannot sync the file to disk");
-    }
+  if (writable_ && H5Fflush(id(), H5F_SCOPE_LOCAL) < 0) {
+    id_.Close();  // what it can; the caller removes the file
+    Fail("/", "write failed (disk full?)");
   }
   if (!id_.Close()) Fail("/", "closing the file failed (disk full?)");
 }

@@ -61,8 +61,9 @@ class File {
   // to CloseFailures (common/atomic_file.h), so WriteAtomically does not rename the file.
   ~File();
 
-  // Writes everything cached, syncs the file to disk and closes it, checking each step (a full
-  // disk fails here, naming the file). Read-only files are just closed. No use afterwards.
+  // Writes everything cached and closes the file, checking both (a full disk fails here,
+  // naming the file). Read-only files are just closed. No use afterwards. Syncing the closed
+  // file to disk is the caller's (WriteAtomically and DatasetWriter do).
   void Close();
   // Closes a file that is about to be deleted, ignoring any failure.
   void Abandon() noexcept { id_.Reset(); }
