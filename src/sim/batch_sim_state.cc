@@ -1,6 +1,7 @@
 // BatchSim checkpoints: each environment's MuJoCo state field by field (never raw mjData
 // memory: its header holds stack and buffer bookkeeping that an edited file could turn into
-// heap corruption), its RNG and episode counters.
+// heap corruption), its RNG and episode counters. Raw states of earlier apb checkpoints are
+// still restored, converted field by field.
 //
 // What a resumed step reads, and so what is saved: the physics state mj_step integrates
 // (time, qpos, qvel, act, ctrl, applied forces, mocap poses, userdata), the solver's warm
@@ -15,8 +16,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <string>
+#include <vector>
 
 #include "common/error.h"
 #include "sim/batch_sim.h"
@@ -132,6 +135,41 @@ void RestoreOne(const mjModel& m, const uint8_t* in, mjData* d) {
   }
 }
 
+// Checkpoints of earlier apb versions hold each mjData's raw info header and main buffer. They
+// are converted to the layout above, reading each field at the offset this process's mjData
+// has for it (mj_makeData lays the buffer out from the model alone), so that they get the same
+// checks and nothing is copied as memory.
+constexpr size_t kRawBegin = offsetof(mjData, pstack);
+constexpr size_t kRawHeaderBytes = offsetof(mjData, buffer) - kRawBegin;
+int64_t RawBytes(const mjData& d) { return static_cast<int64_t>(kRawHeaderBytes) + d.nbuffer; }
+
+std::vector<uint8_t> FromRaw(const mjModel& m, const mjData& d, const uint8_t* raw) {
+  const Layout l(m);
+  std::vector<uint8_t> out(l.Bytes());
+  const int64_t header[kHeaderWords] = {static_cast<int64_t>(kMagic), l.nq, l.nv, l.na,
+                                        l.nu, l.nbody, l.nmocap, l.nuserdata};
+  uint8_t* o = out.data();
+  std::memcpy(o, header, sizeof header);
+  o += sizeof header;
+  std::memcpy(o, raw + offsetof(mjData, time) - kRawBegin, 8);
+  o += 8;
+  const uint8_t* buffer = raw + kRawHeaderBytes;
+  for (const auto& [field, n] : Fields(l, d)) {
+    const ptrdiff_t at = reinterpret_cast<const uint8_t*>(field) - static_cast<const uint8_t*>(d.buffer);
+    APB_CHECK(at >= 0 && at + 8 * n <= d.nbuffer);
+    std::memcpy(o, buffer + at, 8 * n);
+    o += 8 * n;
+  }
+  mjWarningStat warnings[mjNWARNING];
+  std::memcpy(warnings, raw + offsetof(mjData, warning) - kRawBegin, sizeof warnings);
+  for (const mjWarningStat& w : warnings) {
+    const int64_t counts[2] = {w.lastinfo, w.number};
+    std::memcpy(o, counts, 16);
+    o += 16;
+  }
+  return out;
+}
+
 }  // namespace
 
 BatchSimState BatchSim::SaveState() const {
@@ -151,8 +189,20 @@ BatchSimState BatchSim::SaveState() const {
   return s;
 }
 
-void BatchSim::RestoreState(const BatchSimState& s) {
+void BatchSim::RestoreState(const BatchSimState& state) {
   const size_t n = static_cast<size_t>(num_envs_);
+  BatchSimState converted;
+  if (state.data_bytes == RawBytes(*data_[0]) && state.data.size() == n * state.data_bytes) {
+    converted = state;  // a checkpoint of an earlier apb
+    converted.data_bytes = Layout(*env_model_[0]).Bytes();
+    converted.data.clear();
+    for (size_t i = 0; i < n; ++i) {
+      const std::vector<uint8_t> one =
+          FromRaw(*env_model_[i], *data_[i], state.data.data() + i * state.data_bytes);
+      converted.data.insert(converted.data.end(), one.begin(), one.end());
+    }
+  }
+  const BatchSimState& s = converted.data.empty() ? state : converted;
   auto check = [&](bool ok, const std::string& what) {
     if (!ok) {
       throw Error("BatchSim::RestoreState(" + family_->Name() + ", " + std::to_string(n) +
@@ -161,7 +211,7 @@ void BatchSim::RestoreState(const BatchSimState& s) {
   };
   const int64_t bytes = Layout(*env_model_[0]).Bytes();
   check(s.data_bytes == bytes, "the size of the MuJoCo state does not match this simulator "
-                               "(another family, or a checkpoint of an earlier apb)");
+                               "(another family?)");
   check(s.data.size() == n * s.data_bytes, "the MuJoCo state array does not match");
   check(s.rng.size() == 4 * n, "the RNG states do not match");
   check(s.episode_steps.size() == n && s.episode_sum.size() == n &&

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 
 #include "common/expect_error.h"
@@ -105,6 +106,33 @@ TEST(BatchSimStateTest, TheWarmStartAndTheBodyPositionsAreBothNeeded) {
   }
   BatchSim restored(config);
   restored.RestoreState(saved);
+  EXPECT_EQ(Continue(restored, Rng(77), 120), expected);
+}
+
+// Checkpoints of earlier apb versions saved each mjData's info header (from pstack to buffer)
+// and main buffer raw; they still resume bit-identically, read field by field.
+TEST(BatchSimStateTest, RawStatesOfEarlierCheckpointsStillResumeBitIdentically) {
+  Rng task_rng(3);
+  const BatchSimConfig config{.family = "ant-dir",
+                              .params = GetFamily("ant-dir").SampleTrainParams(3, task_rng),
+                              .seed = 8,
+                              .num_threads = 1};
+  BatchSim original(config);
+  Continue(original, Rng(21), 150);
+  BatchSimState raw = original.SaveState();  // then its MuJoCo part as the old format had it
+  const size_t begin = offsetof(mjData, pstack), header = offsetof(mjData, buffer) - begin;
+  raw.data_bytes = static_cast<int64_t>(header) + original.data(0).nbuffer;
+  raw.data.assign(3 * raw.data_bytes, 0);
+  for (int e = 0; e < 3; ++e) {
+    const mjData& d = original.data(e);
+    std::memcpy(raw.data.data() + e * raw.data_bytes, reinterpret_cast<const uint8_t*>(&d) + begin,
+                header);
+    std::memcpy(raw.data.data() + e * raw.data_bytes + header, d.buffer, d.nbuffer);
+  }
+  const Continuation expected = Continue(original, Rng(77), 120);
+  BatchSim restored(config);
+  Continue(restored, Rng(5), 40);
+  restored.RestoreState(raw);
   EXPECT_EQ(Continue(restored, Rng(77), 120), expected);
 }
 
