@@ -136,9 +136,12 @@ void BM_Dumper(benchmark::State& state) {
   const std::vector<float> obs(kLearners * kObs, 0.5f), act(kLearners * kAct, 0.1f),
       rew(kLearners, 1.0f);
   const std::vector<uint8_t> term(kLearners), trunc(kLearners);
+  // chunks no larger than the run, as `apb td3 --dump` sets them
+  storage::DatasetOptions options = storage::DatasetOptions::FromLayout(kLayouts[layout]);
+  options.append.chunk_rows = kSteps;
   for (auto _ : state) {
-    rl::TransitionDumper d(BenchDir() + "/apb_bench_dumper.h5", "cheetah-vel", params, 0, kObs, kAct, 200,
-                           storage::DatasetOptions::FromLayout(kLayouts[layout]));
+    rl::TransitionDumper d(BenchDir() + "/apb_bench_dumper.h5", "cheetah-vel", params, 0, kObs,
+                           kAct, 200, options);
     for (int t = 0; t < kSteps; ++t)
       d.Add({t + 1, kLearners, int(kObs), int(kAct), obs, act, rew, obs, term, trunc});
     d.Close();
