@@ -68,15 +68,20 @@ INSTANTIATE_TEST_SUITE_P(Families, BatchSimStateTest,
                            return out;
                          }()));
 
+// Three ant-dir environments (RK4, joint limits, rewards from xpos).
+BatchSimConfig ThreeAnts() {
+  Rng task_rng(3);
+  return {.family = "ant-dir",
+          .params = GetFamily("ant-dir").SampleTrainParams(3, task_rng),
+          .seed = 8,
+          .num_threads = 1};
+}
+
 // What must be restored for ant-dir (RK4, joint limits, rewards from xpos) to continue
 // bit-identically: without the solver warm start, or without the last substep's body
 // positions, the continuation differs.
 TEST(BatchSimStateTest, TheWarmStartAndTheBodyPositionsAreBothNeeded) {
-  Rng task_rng(3);
-  const BatchSimConfig config{.family = "ant-dir",
-                              .params = GetFamily("ant-dir").SampleTrainParams(3, task_rng),
-                              .seed = 8,
-                              .num_threads = 1};
+  const BatchSimConfig config = ThreeAnts();
   BatchSim original(config);
   Continue(original, Rng(21), 150);
   const BatchSimState saved = original.SaveState();
@@ -112,11 +117,7 @@ TEST(BatchSimStateTest, TheWarmStartAndTheBodyPositionsAreBothNeeded) {
 // Checkpoints of earlier apb versions saved each mjData's info header (from pstack to buffer)
 // and main buffer raw; they still resume bit-identically, read field by field.
 TEST(BatchSimStateTest, RawStatesOfEarlierCheckpointsStillResumeBitIdentically) {
-  Rng task_rng(3);
-  const BatchSimConfig config{.family = "ant-dir",
-                              .params = GetFamily("ant-dir").SampleTrainParams(3, task_rng),
-                              .seed = 8,
-                              .num_threads = 1};
+  const BatchSimConfig config = ThreeAnts();
   BatchSim original(config);
   Continue(original, Rng(21), 150);
   BatchSimState raw = original.SaveState();  // then its MuJoCo part as the old format had it
