@@ -1,9 +1,12 @@
 #include "rl/collect.h"
 
 #include <algorithm>
+#include <exception>
 #include <filesystem>
+#include <set>
 
 #include "common/error.h"
+#include "common/file_checks.h"
 #include "sim/batch_sim.h"
 
 namespace apb::rl {
@@ -58,9 +61,12 @@ void RunRound(const nn::ApbPolicy& policy, int h, sim::BatchSim& sim,
 }  // namespace
 
 void CollectConfig::Validate() const {
-  if (transitions < 1) throw Error("collect: --transitions must be >= 1");
+  if (transitions < 1 || transitions > kMaxCollectTransitions)
+    throw Error("collect: --transitions must be in 1.." + std::to_string(kMaxCollectTransitions));
   if (horizon < 0) throw Error("collect: --horizon must be >= 1 (0: the family's)");
-  if (num_envs < 1) throw Error("collect: --envs must be >= 1");
+  if (num_envs < 1 || num_envs > kMaxCollectEnvs)
+    throw Error("collect: --envs must be in 1.." + std::to_string(kMaxCollectEnvs));
+  if (num_threads < 0) throw Error("collect: --threads must be >= 0 (0: all cores)");
 }
 
 CollectStats Collect(const nn::ApbPolicy& policy, const CollectConfig& config,
@@ -164,7 +170,26 @@ void TransitionDumper::Add(const TransitionRows& r) {
 }
 
 void TransitionDumper::Close() {
-  for (auto& w : writers_) w->Close();
+  // every file is closed (or its partial file removed) even when an earlier one fails; the
+  // disk writes of all files are started before the first sync waits, so the syncs overlap
+  std::exception_ptr first;
+  auto each = [&](auto&& step) {
+    for (auto& w : writers_) {
+      try {
+        step(*w);
+      } catch (...) {
+        if (!first) first = std::current_exception();
+      }
+    }
+  };
+  each([](storage::DatasetWriter& w) { w.Seal(); });
+  if (!first) each([](storage::DatasetWriter& w) { StartWriteback(w.partial_path()); });
+  if (!first) each([](storage::DatasetWriter& w) { w.Commit(); });
+  if (first) std::rethrow_exception(first);
+  std::set<std::filesystem::path> synced;  // one directory sync per directory, not per file
+  for (auto& w : writers_)
+    if (synced.insert(std::filesystem::path(w->path()).parent_path()).second)
+      SyncParentDirectory(w->path());
 }
 
 }  // namespace apb::rl

@@ -1,7 +1,7 @@
 // Producing datasets: `Collect` rolls a deterministic one-task policy out on a BatchSim
 // (num_envs episodes at once) and writes whole episodes, env by env, so every episode is
-// contiguous in the file; `TransitionDumper` appends every transition a Td3Trainer collects,
-// one dataset file per learner.
+// contiguous in the file; `TransitionDumper` appends every transition an off-policy loop
+// collects, one dataset file per learner.
 #pragma once
 
 #include <cstdint>
@@ -15,6 +15,10 @@
 #include "storage/dataset.h"
 
 namespace apb::rl {
+
+// Flag limits: the round buffers hold num_envs x horizon rows.
+inline constexpr int64_t kMaxCollectTransitions = int64_t{1} << 40;
+inline constexpr int kMaxCollectEnvs = 1 << 12;
 
 struct CollectConfig {
   std::string family;

@@ -69,6 +69,7 @@ void OffPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription
     evaluator_->Save(f, "eval");
     replay_->Save(f, "replay");
     learner_->Save(f, "learner");
+    f.Close();
   });
 }
 

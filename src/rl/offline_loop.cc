@@ -127,6 +127,7 @@ void OfflineLoop::SaveCheckpoint(const std::string& path, const RunDescription& 
     WriteVector(f, "loop/curve_returns", curve_returns, {curve_.size(), config_.params.size()});
     evaluator_->Save(f, "eval");
     learner_->Save(f, "learner");
+    f.Close();
   });
 }
 

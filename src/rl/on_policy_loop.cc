@@ -207,6 +207,7 @@ void OnPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription&
     WriteSimState(f, "sim", sim_->SaveState());
     evaluator_->Save(f, "eval");
     learner_->Save(f, "learner");
+    f.Close();
   });
 }
 

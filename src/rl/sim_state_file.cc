@@ -17,13 +17,13 @@ void WriteSimState(h5::File& f, const std::string& g, const sim::BatchSimState& 
 sim::BatchSimState ReadSimState(const h5::File& f, const std::string& g,
                                 const sim::BatchSim& into) {
   const hsize_t n = into.num_envs();
-  const h5::Shape data_shape = f.DatasetShape(g + "/data");
+  sim::BatchSimState s;
+  h5::Shape data_shape;
+  s.data = f.ReadAll<uint8_t>(g + "/data", &data_shape);  // checks the storage before allocating
   if (data_shape.size() != 2 || data_shape[0] != n)
     f.Fail(g + "/data", "shape " + h5::ShapeString(data_shape) + ", expected " +
                             std::to_string(n) + " environments");
-  sim::BatchSimState s;
   s.data_bytes = static_cast<int64_t>(data_shape[1]);
-  s.data = ReadVector<uint8_t>(f, g + "/data", data_shape);
   s.rng = ReadVector<uint64_t>(f, g + "/rng", {n, 4});
   s.episode_steps = ReadVector<int32_t>(f, g + "/episode_steps", {n});
   s.episode_sum = ReadVector<double>(f, g + "/episode_sum", {n});

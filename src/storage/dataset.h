@@ -10,6 +10,7 @@
 // the file and key in every error.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -23,6 +24,8 @@ namespace apb::storage {
 
 inline constexpr const char* kDatasetFormat = "apb-dataset";
 inline constexpr int64_t kDatasetFormatVersion = 1;
+// Largest obs_dim/act_dim a reader accepts (MuJoCo tasks have tens to hundreds).
+inline constexpr int64_t kMaxDatasetDim = 1 << 16;
 
 // Attributes on "/".
 struct DatasetInfo {
@@ -71,14 +74,24 @@ class DatasetWriter {
   ~DatasetWriter();
 
   // Adds `rows` transitions; obs, next_obs: (rows x obs_dim), action: (rows x act_dim),
-  // reward, terminal, timeout: (rows). Buffers a chunk's worth before writing.
+  // reward, terminal, timeout: (rows). Buffers a chunk's worth before writing. Throws naming
+  // the key for a non-finite observation, action or reward.
   void Add(std::span<const float> obs, std::span<const float> action,
            std::span<const float> reward, std::span<const float> next_obs,
            std::span<const uint8_t> terminal, std::span<const uint8_t> timeout, int64_t rows);
-  // Writes buffered rows and flushes the partial file.
+  // Writes buffered rows and flushes the partial file. A failed write (here or in Add)
+  // removes the partial file and leaves `path` as it was.
   void Flush();
-  // Flush, final counts, rename onto the final path. No Add afterwards.
+  // Flush, final counts, sync to disk, rename onto the final path, sync the directory: Seal,
+  // Commit and the directory sync. No Add afterwards. On a failure (a full disk) the partial
+  // file is removed and `path` is left as it was.
   void Close();
+  // The two halves of Close, for closing many files with overlapping disk writes
+  // (rl::TransitionDumper): Seal writes the final counts and closes the partial file; Commit
+  // syncs it and renames it onto `path` (the directory is the caller's to sync).
+  void Seal();
+  void Commit();
+  const std::string& partial_path() const { return partial_; }
 
   int64_t size() const { return committed_ + buffered_; }
   const DatasetInfo& info() const { return info_; }
@@ -87,7 +100,12 @@ class DatasetWriter {
  private:
   DatasetWriter(std::string path, DatasetInfo info, h5::File file, int64_t chunk_rows);
   void OpenDatasets(bool create, const DatasetOptions& options);
-  void WriteBuffered();
+  void WriteBuffered();  // AppendBuffered, abandoning the file if it fails
+  void AppendBuffered();
+  // After a failed write (a full disk): closes everything, ignoring errors, and removes the
+  // partial file; the writer refuses further use.
+  void Abandon() noexcept;
+  std::array<h5::AppendableDataset*, 7> Datasets();
 
   std::string path_, partial_;
   DatasetInfo info_;
@@ -95,7 +113,7 @@ class DatasetWriter {
   h5::AppendableDataset obs_ds_, next_obs_ds_, action_ds_, reward_ds_, terminal_ds_,
       timeout_ds_, starts_ds_;
   int64_t chunk_rows_, committed_ = 0, buffered_ = 0, episodes_ = 0;
-  bool episode_open_ = false, closed_ = false;
+  bool episode_open_ = false, closed_ = false, renamed_ = false;
   // rows not yet written, at most chunk_rows_ (capacity reserved once)
   std::vector<float> obs_, next_obs_;        // (chunk_rows x obs_dim)
   std::vector<float> action_;                // (chunk_rows x act_dim)

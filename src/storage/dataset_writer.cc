@@ -2,9 +2,13 @@
 // place on Close (see dataset.h for the crash-safety argument).
 #include <algorithm>
 #include <filesystem>
+#include <tuple>
 
 #include "common/error.h"
+#include "common/file_checks.h"
+#include "storage/crc32c.h"
 #include "storage/dataset.h"
+#include "storage/finite.h"
 
 namespace apb::storage {
 namespace {
@@ -20,6 +24,19 @@ void WriteInfo(const DatasetInfo& info, h5::File& f) {
   f.WriteAttribute("/", "code_version", info.code_version);
   f.WriteAttribute("/", "obs_dim", info.obs_dim);
   f.WriteAttribute("/", "act_dim", info.act_dim);
+}
+
+// The first row of (rows x cols) `v` with a non-finite value, or -1.
+int64_t FirstNonFiniteRow(std::span<const float> v, int64_t cols) {
+  const int64_t i = FirstNonFinite(v);
+  return i < 0 ? -1 : i / cols;
+}
+
+// Refuses a special file or symbolic link under the final or the partial name; removes a
+// stale partial file.
+void PrepareTarget(const std::string& path, const std::string& partial) {
+  RequireReplaceable(path, "dataset");
+  if (RequireReplaceable(partial, "dataset")) std::filesystem::remove(partial);
 }
 
 }  // namespace
@@ -98,6 +115,7 @@ std::unique_ptr<DatasetWriter> DatasetWriter::Create(const std::string& path,
     throw Error("dataset: " + path + ": chunk_rows must be >= 1");
   if (options.append.shuffle && options.append.deflate_level == 0)
     throw Error("dataset: " + path + ": shuffle without gzip is not a layout");
+  PrepareTarget(path, path + ".partial");
   h5::File f = h5::File::Create(path + ".partial");
   WriteInfo(info, f);
   f.WriteAttribute("/", "layout", options.Layout());
@@ -113,6 +131,7 @@ std::unique_ptr<DatasetWriter> DatasetWriter::Create(const std::string& path,
 std::unique_ptr<DatasetWriter> DatasetWriter::Append(const std::string& path) {
   const Dataset old = ReadDataset(path);  // validates everything before we touch it
   const std::string partial = path + ".partial";
+  PrepareTarget(path, partial);
   std::error_code ec;
   std::filesystem::copy_file(path, partial, std::filesystem::copy_options::overwrite_existing,
                              ec);
@@ -124,6 +143,16 @@ std::unique_ptr<DatasetWriter> DatasetWriter::Append(const std::string& path) {
       std::max<int64_t>(1, h5::DatasetFilters(f, "observations").chunk_rows);
   std::unique_ptr<DatasetWriter> w(new DatasetWriter(path, old.info, std::move(f), chunk_rows));
   w->OpenDatasets(false, {});
+  // the CRCs continue from the old rows (verified by ReadDataset, or computed here for a file
+  // of an earlier apb that stored none)
+  auto crc = [](const auto& v) { return Crc32c(0, v.data(), v.size() * sizeof(v[0])); };
+  w->obs_ds_.set_crc(crc(old.observations));
+  w->next_obs_ds_.set_crc(crc(old.next_observations));
+  w->action_ds_.set_crc(crc(old.actions));
+  w->reward_ds_.set_crc(crc(old.rewards));
+  w->terminal_ds_.set_crc(crc(old.terminals));
+  w->timeout_ds_.set_crc(crc(old.timeouts));
+  w->starts_ds_.set_crc(crc(old.episode_starts));
   w->committed_ = old.size();
   w->episodes_ = static_cast<int64_t>(old.episode_starts.size());
   w->episode_open_ = old.size() > 0 && !old.terminals.back() && !old.timeouts.back();
@@ -135,7 +164,7 @@ void DatasetWriter::Add(std::span<const float> obs, std::span<const float> actio
                         std::span<const uint8_t> terminal, std::span<const uint8_t> timeout,
                         int64_t rows) {
   const int64_t ds = info_.obs_dim, da = info_.act_dim;
-  if (closed_) throw Error("dataset: " + path_ + ": Add after Close");
+  if (closed_) throw Error("dataset: " + path_ + ": Add after Close or a failed write");
   if (static_cast<int64_t>(obs.size()) != rows * ds ||
       static_cast<int64_t>(next_obs.size()) != rows * ds ||
       static_cast<int64_t>(action.size()) != rows * da ||
@@ -144,6 +173,13 @@ void DatasetWriter::Add(std::span<const float> obs, std::span<const float> actio
       static_cast<int64_t>(timeout.size()) != rows)
     throw Error("dataset: " + path_ + ": Add with buffers that do not match " +
                 std::to_string(rows) + " rows");
+  for (const auto& [name, v, cols] : {std::tuple{"observations", obs, ds},
+                                      std::tuple{"next_observations", next_obs, ds},
+                                      std::tuple{"actions", action, da},
+                                      std::tuple{"rewards", reward, int64_t{1}}})
+    if (const int64_t r = FirstNonFiniteRow(v, cols); r >= 0)
+      throw Error("dataset: " + path_ + ": '" + name + "' of added row " + std::to_string(r) +
+                  " is not finite");
   for (int64_t done = 0; done < rows;) {
     const int64_t n = std::min(rows - done, chunk_rows_ - buffered_);
     obs_.insert(obs_.end(), obs.data() + done * ds, obs.data() + (done + n) * ds);
@@ -168,6 +204,15 @@ void DatasetWriter::Add(std::span<const float> obs, std::span<const float> actio
 
 // Capacities stay reserved (clear keeps them), so Add never allocates.
 void DatasetWriter::WriteBuffered() {
+  try {
+    AppendBuffered();
+  } catch (...) {
+    Abandon();
+    throw;
+  }
+}
+
+void DatasetWriter::AppendBuffered() {
   obs_ds_.Append(obs_.data(), buffered_);
   next_obs_ds_.Append(next_obs_.data(), buffered_);
   action_ds_.Append(action_.data(), buffered_);
@@ -183,24 +228,65 @@ void DatasetWriter::WriteBuffered() {
 }
 
 void DatasetWriter::Flush() {
+  if (closed_) throw Error("dataset: " + path_ + ": Flush after Close or a failed write");
   WriteBuffered();
-  h5::SetIntAttribute(file_, "/", "num_transitions", committed_);
-  h5::SetIntAttribute(file_, "/", "num_episodes", episodes_);
-  h5::Flush(file_);
+  try {
+    h5::SetIntAttribute(file_, "/", "num_transitions", committed_);
+    h5::SetIntAttribute(file_, "/", "num_episodes", episodes_);
+    for (h5::AppendableDataset* d : Datasets()) d->WriteChecksum();
+    if (!file_.checksummed()) h5::SetStringAttribute(file_, "/", "integrity", "crc32c");
+    h5::Flush(file_);
+  } catch (...) {
+    Abandon();
+    throw;
+  }
+}
+
+void DatasetWriter::Abandon() noexcept {
+  closed_ = true;
+  for (h5::AppendableDataset* d : Datasets()) *d = h5::AppendableDataset();
+  file_.Abandon();
+  std::error_code ignored;
+  std::filesystem::remove(partial_, ignored);  // frees the space; `path` keeps its content
+}
+
+std::array<h5::AppendableDataset*, 7> DatasetWriter::Datasets() {
+  return {&obs_ds_, &next_obs_ds_, &action_ds_, &reward_ds_, &terminal_ds_, &timeout_ds_,
+          &starts_ds_};
 }
 
 void DatasetWriter::Close() {
+  Seal();
+  Commit();
+  SyncParentDirectory(path_);
+}
+
+void DatasetWriter::Seal() {
   if (closed_) return;
   Flush();
-  h5::SetIntAttribute(file_, "/", "complete", 1);
-  for (h5::AppendableDataset* d : {&obs_ds_, &next_obs_ds_, &action_ds_, &reward_ds_,
-                                   &terminal_ds_, &timeout_ds_, &starts_ds_})
-    *d = h5::AppendableDataset();
-  { h5::File done = std::move(file_); }  // closes the file before the rename
   closed_ = true;
+  try {
+    h5::SetIntAttribute(file_, "/", "complete", 1);
+    for (h5::AppendableDataset* d : Datasets()) d->Close();
+    file_.Close();  // flushed and closed, each step checked
+  } catch (...) {
+    Abandon();  // a full disk
+    throw;
+  }
+}
+
+void DatasetWriter::Commit() {
+  if (renamed_) return;
+  try {
+    SyncFile(partial_);  // on disk before it takes the final name
+  } catch (...) {
+    Abandon();
+    throw;
+  }
   std::error_code ec;
   std::filesystem::rename(partial_, path_, ec);
   if (ec) throw Error("dataset: cannot rename " + partial_ + " to " + path_ + ": " + ec.message());
+  renamed_ = true;
 }
 
 void WriteDataset(const std::string& path, const Dataset& d, const DatasetOptions& options) {

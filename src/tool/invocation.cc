@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "common/error.h"
+#include "common/file_checks.h"
 #include "storage/curve_file.h"
 
 namespace apb::tool {
@@ -54,6 +55,7 @@ std::vector<std::string> ResumeArguments(const std::string& command, const std::
   const std::string path = CommandFile(dir);
   if (!std::filesystem::exists(path))
     throw Error("--resume " + dir + ": " + path + " not found (not a run directory?)");
+  RequireRegularFile(path, "--resume " + dir);  // a FIFO would block the read forever
   std::ifstream in(path);
   if (!in) throw Error("--resume " + dir + ": cannot read " + path);
   std::vector<std::string> args;

@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "common/error.h"
+#include "common/file_checks.h"
 #include "sim/model.h"
 
 namespace apb::tool {
@@ -37,8 +38,7 @@ Preset Preset::Load(const std::string& name_or_path) {
     throw Error(msg);
   }
   // a directory parses as an empty document, a FIFO never ends
-  if (!std::filesystem::is_regular_file(path))
-    throw Error("preset " + path + ": not a regular file");
+  RequireRegularFile(path, "preset");
   try {
     return Preset(toml::parse_file(path), path);
   } catch (const toml::parse_error& e) {

@@ -1,8 +1,10 @@
-apb_add_test(tool_test SOURCES preset_test.cc LIBS apb_tool)
+apb_add_test(tool_test SOURCES preset_test.cc cmd_coverage_test.cc LIBS apb_tool)
 foreach(cmd td3 sac)
   add_test(NAME tool_resume_${cmd}_test
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume_test.sh $<TARGET_FILE:apb> ${cmd})
 endforeach()
+add_test(NAME tool_files_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/files_test.sh $<TARGET_FILE:apb>)
 add_test(NAME tool_reproduce_bookkeeping_test
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/reproduce_bookkeeping_test.py)
 add_test(NAME tool_reproduce_test

@@ -191,7 +191,7 @@ TEST(PresetTest, FieldTableDrivesReaderWriterRangesAndIdentity) {
 }
 
 TEST(PresetTest, ADirectoryIsNotAPreset) {
-  ExpectErrorMentions([] { Preset::Load(::testing::TempDir()); }, "not a regular file");
+  ExpectErrorMentions([] { Preset::Load(::testing::TempDir()); }, "is a directory, not a regular file");
 }
 
 TEST(PresetTest, BadOverridesAreRejectedNamingTheAssignment) {
