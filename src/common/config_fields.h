@@ -26,7 +26,8 @@
 namespace apb {
 
 // What a field may hold. Numbers (and every element of a list) must be finite and in
-// [lo, hi] ((lo, hi] with lo_open); strings one of `choices` when given; lists at most max_size elements.
+// [lo, hi] ((lo, hi] with lo_open); strings one of `choices` when given, else at least
+// min_size characters; lists min_size to max_size elements.
 struct FieldSpec {
   double lo = -std::numeric_limits<double>::max();
   double hi = std::numeric_limits<double>::max();
@@ -73,7 +74,8 @@ std::string Violation(const T& v, const FieldSpec& spec) {
   if constexpr (std::is_same_v<T, bool>) {
     return "";
   } else if constexpr (std::is_same_v<T, std::string>) {
-    if (spec.choices.empty()) return v.empty() ? "must not be empty" : "";
+    if (spec.choices.empty())
+      return static_cast<int64_t>(v.size()) < spec.min_size ? "must not be empty" : "";
     for (const std::string& c : spec.choices)
       if (v == c) return "";
     std::string list;

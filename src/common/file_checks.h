@@ -88,6 +88,13 @@ inline void SyncParentDirectory(const std::string& path) {
   if (!ok) throw Error("cannot sync directory " + dir + ": " + std::strerror(err));
 }
 
+// "write failed" with the reason; a full disk (or quota) says so in the words HDF5's errors use.
+inline std::string WriteFailure(const std::string& path, int err) {
+  const bool full = err == ENOSPC || err == EDQUOT;
+  return std::string("write failed") + (full ? " (disk full)" : "") + ": " + path + ": " +
+         std::strerror(err);
+}
+
 // Writes `bytes` to a new file `path` (created or truncated; never through a symbolic link),
 // checking every write and the close, and syncs it to disk.
 inline void WriteFileBytes(const std::string& path, std::string_view bytes) {
@@ -100,14 +107,14 @@ inline void WriteFileBytes(const std::string& path, std::string_view bytes) {
     if (n <= 0) {
       const int err = n < 0 ? errno : EIO;
       ::close(fd);
-      throw Error("write failed: " + path + ": " + std::strerror(err));
+      throw Error(WriteFailure(path, err));
     }
     done += static_cast<size_t>(n);
   }
   const bool synced = ::fsync(fd) == 0;
   const int sync_err = errno;
   if (::close(fd) != 0 || !synced)
-    throw Error("write failed: " + path + ": " + std::strerror(synced ? errno : sync_err));
+    throw Error(WriteFailure(path, synced ? errno : sync_err));
 }
 
 }  // namespace apb

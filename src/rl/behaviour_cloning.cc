@@ -101,46 +101,6 @@ std::unique_ptr<nn::ApbPolicy> MakeBcPolicy(const BcConfig& config, const std::s
   return policy;
 }
 
-BcResult TrainBc(const storage::Dataset& demos, const BcConfig& config, nn::ApbPolicy* policy,
-                 int64_t log_every) {
-  config.Validate();
-  const int64_t ds = demos.info.obs_dim, da = demos.info.act_dim, n = demos.size(), b = config.batch;
-  if (n == 0) throw Error("bc: the demonstrations are empty");
-  if (policy->config().obs_dim != ds || policy->config().act_dim != da)
-    throw Error("bc: the demonstrations' obs/act dims do not match the policy");
-  nn::AdamConfig ac;
-  ac.learning_rate =
-      config.learning_rate > 0.0f ? config.learning_rate : BcLearningRate(demos.info.task_family);
-  nn::Adam adam(policy->params(), ac);
-  nn::ApbPolicyCache cache = policy->MakeCache(b);
-  nn::RowMatrix obs(b, ds), target(b, da), d_action(b, da);  // (b x ds), (b x da), (b x da)
-  Rng rng(config.seed, 1);
-  BcResult result;
-  for (int64_t u = 0; u < config.updates; ++u) {
-    for (int64_t r = 0; r < b; ++r) {
-      const int64_t i = static_cast<int64_t>(rng.Below(n));
-      std::copy_n(demos.observations.data() + i * ds, ds, obs.row(r).data());
-      std::copy_n(demos.actions.data() + i * da, da, target.row(r).data());
-    }
-    policy->Forward(nn::View(obs), b, cache);
-    const nn::ConstMatrixView a = policy->Action(cache, b);
-    double loss = 0.0;
-    for (int64_t k = 0; k < b * da; ++k) {
-      const float diff = a.data[k] - target.data()[k];
-      loss += double(diff) * diff;
-      d_action.data()[k] = 2.0f * diff / static_cast<float>(b);
-    }
-    policy->params().ZeroGrad();
-    policy->Backward(nn::View(obs), nn::View(d_action), b, 1.0f, cache);
-    adam.Step(policy->params());
-    if (u % log_every == 0 || u + 1 == config.updates) {
-      result.steps.push_back(u);
-      result.losses.push_back(loss / b);
-    }
-  }
-  return result;
-}
-
 double BcLoss(const nn::ApbPolicy& policy, const storage::Dataset& demos) {
   const int64_t ds = demos.info.obs_dim, da = demos.info.act_dim, n = demos.size();
   const int64_t block = 4096;
@@ -156,39 +116,6 @@ double BcLoss(const nn::ApbPolicy& policy, const storage::Dataset& demos) {
     }
   }
   return n ? sum / n : 0.0;
-}
-
-std::vector<double> EvaluatePolicy(const nn::ApbPolicy& policy, const std::string& family,
-                                   double param, int horizon, int episodes, uint64_t seed,
-                                   int num_threads) {
-  if (episodes < 1 || episodes > kMaxEvalEpisodes)
-    throw Error("bc: --eval-episodes must be in 1.." + std::to_string(kMaxEvalEpisodes));
-  if (num_threads < 0) throw Error("bc: --threads must be >= 0 (0: all cores)");
-  sim::BatchSimConfig sc{family, std::vector<double>(episodes, param), seed, num_threads, {}, ""};
-  sim::BatchSim sim(sc);
-  if (horizon < 1 || horizon > sim.horizon())
-    throw Error("bc: --eval-horizon must be in 1.." + std::to_string(sim.horizon()));
-  const int n = sim.num_envs(), ds = sim.obs_dim(), da = sim.act_dim();
-  // a policy of other widths would read past its action buffer in Step
-  if (policy.config().obs_dim != ds || policy.config().act_dim != da || policy.config().num_tasks != 1)
-    throw Error("bc: the policy (obs_dim " + std::to_string(policy.config().obs_dim) +
-                ", act_dim " + std::to_string(policy.config().act_dim) +
-                ") does not fit family " + family);
-  nn::ApbPolicyCache cache = policy.MakeCache(n);
-  std::vector<double> ret(n, 0.0);  // (episodes)
-  std::vector<uint8_t> done(n, 0);  // (episodes)
-  sim.Reset();
-  for (int t = 0; t < horizon; ++t) {
-    policy.Forward({sim.obs().data(), n, ds}, n, cache);
-    const nn::ConstMatrixView a = policy.Action(cache, n);
-    sim.Step({a.data, size_t(n) * da}, n, da);
-    for (int e = 0; e < n; ++e) {
-      if (done[e]) continue;
-      ret[e] += sim.rewards()[e];
-      done[e] = sim.terminated()[e] || sim.truncated()[e];
-    }
-  }
-  return ret;
 }
 
 }  // namespace apb::rl

@@ -1,7 +1,8 @@
 // Behaviour cloning (apb.md §7): a deterministic policy fitted to demonstrated actions by MSE
 // with Adam. APB-BC trains only the adapters g, h of a one-task policy on a frozen backbone
 // loaded from a checkpoint; the full model is the same architecture, fan-in init, everything
-// trainable. Evaluation rolls the result out for H_eval steps (longer than the demos').
+// trainable. Evaluation rolls the result out for H_eval steps (longer than the demos'). This
+// file builds the policy and checks the inputs; rl/algos/bc.h trains and evaluates it.
 #pragma once
 
 #include <cstdint>
@@ -55,23 +56,9 @@ std::vector<int64_t> CheckpointHidden(const std::string& path,
 int RequireFamilyDims(const std::string& family, double param, int64_t obs_dim,
                       int64_t act_dim, const std::string& what);
 
-struct BcResult {
-  std::vector<int64_t> steps;  // (L) update index of each logged loss
-  std::vector<double> losses;  // (L) minibatch MSE (mean over rows of the squared error sum)
-};
-
-// Fits `policy` to the (observation, action) pairs of `demos`; minibatches drawn uniformly
-// with replacement from Rng(seed, 1). Logs the loss every `log_every` updates.
-BcResult TrainBc(const storage::Dataset& demos, const BcConfig& config, nn::ApbPolicy* policy,
-                 int64_t log_every = 100);
-
 // MSE of the policy's actions on all of `demos` (same definition as the training loss).
 double BcLoss(const nn::ApbPolicy& policy, const storage::Dataset& demos);
 
-// Undiscounted returns of `episodes` deterministic episodes of at most `horizon` steps
-// (1..family horizon), environment e seeded Rng(seed, e).
-std::vector<double> EvaluatePolicy(const nn::ApbPolicy& policy, const std::string& family,
-                                   double param, int horizon, int episodes, uint64_t seed,
-                                   int num_threads = 0);
+// Training (TrainBc) and evaluation (EvaluatePolicy): rl/algos/bc.h.
 
 }  // namespace apb::rl

@@ -34,8 +34,13 @@ void AddRunFlags(CLI::App* cmd, const char* unit, RunFlags* f) {
   cmd->add_option("--set", f->sets,
                   "override a preset key, as in the preset's section: --set td3.critic_lr=0.05 "
                   "(repeatable)");
+  AddOutputFlags(cmd, f);
+}
+
+void AddOutputFlags(CLI::App* cmd, RunFlags* f) {
   cmd->add_option("--checkpoint-every", f->checkpoint_every,
-                  "steps between checkpoints to DIR/checkpoint.h5 (0: none; default 10000)");
+                  "steps (updates) between checkpoints to DIR/checkpoint.h5 (0: none; default "
+                  "10000)");
   cmd->add_option("--resume", f->resume,
                   "continue the run in this directory from its checkpoint (alone: with the "
                   "run's own command line)");

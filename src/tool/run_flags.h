@@ -36,6 +36,9 @@ void ApplyTaskFlags(const CLI::App& cmd, const TaskFlags& flags, rl::OffPolicyCo
 
 // `unit` names what a step counts for in the help ("learner", "task", "seed").
 void AddRunFlags(CLI::App* cmd, const char* unit, RunFlags* flags);
+// Only the run-directory flags (--checkpoint-every, --resume, --overwrite), for commands whose
+// budget is not in environment steps (apb bc).
+void AddOutputFlags(CLI::App* cmd, RunFlags* flags);
 
 // The run directory: --out, or the --resume directory (they must agree if both are given).
 std::string RunDirectory(const std::string& out, const RunFlags& flags);

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "common/error.h"
+#include "common/file_checks.h"
 #include "storage/curve_file.h"
 #include "tool/invocation.h"
 #include "tool/progress.h"
@@ -46,8 +47,8 @@ rl::RunDescription RunOutput::description() const {
 void RunOutput::Begin(bool resumed, bool overwrite) const {
   if (!resumed) {
     std::vector<std::string> found;
-    for (const char* name : kRunFiles)
-      if (std::filesystem::exists(dir_ + "/" + name)) found.push_back(name);
+    for (const char* name : kRunFiles)  // a FIFO or device under a run file's name is refused
+      if (RequireReplaceable(dir_ + "/" + name, "--out")) found.push_back(name);
     if (!found.empty() && !overwrite) {
       std::string list;
       for (const std::string& f : found) list += (list.empty() ? "" : ", ") + f;

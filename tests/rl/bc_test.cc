@@ -1,6 +1,6 @@
 // Behaviour cloning: the full model recovers a linear expert from its demonstrations; APB-BC
 // trains only the adapters on a loaded, frozen backbone; one seed gives one result; bad flags.
-#include "rl/behaviour_cloning.h"
+#include "rl/algos/bc.h"
 
 #include <cmath>
 

@@ -11,7 +11,20 @@ namespace apb::rl {
 
 BcLearner::BcLearner(const BcConfig& config, std::shared_ptr<const storage::Dataset> demos,
                      std::unique_ptr<nn::ApbPolicy> policy)
-    : config_(config), demos_(std::move(demos)), policy_(std::move(policy)), rng_(config.seed, 1) {
+    : config_(config), demos_(std::move(demos)), owned_(std::move(policy)),
+      policy_(owned_.get()), actor_(*policy_), rng_(config.seed, 1) {
+  Init();
+}
+
+BcLearner::BcLearner(const BcConfig& config, const storage::Dataset& demos,
+                     nn::ApbPolicy* policy)
+    : config_(config),
+      demos_(std::shared_ptr<const storage::Dataset>(), &demos),  // not owned
+      policy_(policy), actor_(*policy), rng_(config.seed, 1) {
+  Init();
+}
+
+void BcLearner::Init() {
   config_.Validate();
   const int64_t ds = demos_->info.obs_dim, da = demos_->info.act_dim, b = config_.batch;
   if (demos_->size() == 0) throw Error("bc: the demonstrations are empty");
@@ -53,11 +66,11 @@ double BcLearner::Update() {
   return loss / b;
 }
 
-void BcLearner::Act(nn::ConstMatrixView obs, int64_t rows_per_learner, ActionMode mode,
-                    std::span<Rng> rngs, nn::MatrixView actions) {
-  if (obs.rows > act_cache_.capacity) act_cache_ = policy_->MakeCache(obs.rows);
-  policy_->Forward(obs, obs.rows, act_cache_);  // one task: every row is the policy's
-  const nn::ConstMatrixView a = policy_->Action(act_cache_, obs.rows);
+void ApbEvalPolicy::Act(nn::ConstMatrixView obs, int64_t rows_per_learner, ActionMode mode,
+                        std::span<Rng> rngs, nn::MatrixView actions) {
+  if (obs.rows > cache_.capacity) cache_ = policy_.MakeCache(obs.rows);
+  policy_.Forward(obs, obs.rows, cache_);  // one task: every row is the policy's
+  const nn::ConstMatrixView a = policy_.Action(cache_, obs.rows);
   std::copy_n(a.data, a.rows * a.cols, actions.data);
 }
 
@@ -80,6 +93,39 @@ void BcLearner::Load(const h5::File& f, const std::string& g) {
 void BcLearner::SavePolicy(const std::string& path, const std::string& family,
                            const std::vector<double>& params) const {
   rl::SavePolicy(path, *policy_, {policy_->config(), family, params});
+}
+
+BcResult TrainBc(const storage::Dataset& demos, const BcConfig& config, nn::ApbPolicy* policy,
+                 int64_t log_every) {
+  BcLearner learner(config, demos, policy);
+  BcResult result;
+  for (int64_t u = 0; u < config.updates; ++u) {
+    const double loss = learner.Update();
+    if (u % log_every == 0 || u + 1 == config.updates) {
+      result.steps.push_back(u);
+      result.losses.push_back(loss);
+    }
+  }
+  return result;
+}
+
+std::vector<double> EvaluatePolicy(const nn::ApbPolicy& policy, const std::string& family,
+                                   double param, int horizon, int episodes, uint64_t seed,
+                                   int num_threads) {
+  if (episodes < 1 || episodes > kMaxEvalEpisodes)
+    throw Error("bc: --eval-episodes must be in 1.." + std::to_string(kMaxEvalEpisodes));
+  if (num_threads < 0) throw Error("bc: --threads must be >= 0 (0: all cores)");
+  const int family_horizon =
+      RequireFamilyDims(family, param, policy.config().obs_dim, policy.config().act_dim,
+                        "bc: the policy");  // other widths would read past a buffer
+  if (policy.config().num_tasks != 1) throw Error("bc: the policy has more than one task");
+  if (horizon < 1 || horizon > family_horizon)
+    throw Error("bc: --eval-horizon must be in 1.." + std::to_string(family_horizon));
+  Evaluator evaluator(family, {param}, {.episodes = episodes, .horizon = horizon}, seed,
+                      num_threads);
+  ApbEvalPolicy actor(policy);
+  evaluator.Run(actor, 0);
+  return evaluator.episode_returns();
 }
 
 }  // namespace apb::rl
