@@ -10,6 +10,11 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(APB_NATIVE "Compile for the host CPU (-march=native)" ON)
+# The GEMM kernels are chosen at compile time for the CPU the build targets (docs/conventions.md):
+# `avx2` keeps -march=native but turns AVX-512 off, so that an AVX-512 machine builds, tests and
+# benchmarks what an AVX2-only CPU runs.
+set(APB_ISA "native" CACHE STRING "SIMD level on top of -march=native: native or avx2")
+set_property(CACHE APB_ISA PROPERTY STRINGS native avx2)
 option(APB_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(APB_BUILD_BENCH "Build the Google Benchmark programs" ON)
 
@@ -18,6 +23,11 @@ option(APB_BUILD_BENCH "Build the Google Benchmark programs" ON)
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
 if(APB_NATIVE)
   add_compile_options(-march=native)
+endif()
+if(APB_ISA STREQUAL "avx2")
+  add_compile_options(-mavx2 -mfma -mno-avx512f)
+elseif(NOT APB_ISA STREQUAL "native")
+  message(FATAL_ERROR "APB_ISA must be native or avx2, not '${APB_ISA}'")
 endif()
 # GCC 12 reports false -Wmaybe-uninitialized inside its own AVX-512 headers (GCC bug 105593)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)

@@ -5,26 +5,17 @@
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
-#include "common/rng.h"
 #include "nn/affine.h"
 #include "nn/gemm.h"
 #include "nn/mlp.h"
 #include "nn/twin_critic.h"
+#include "nn_bench.h"
 
 namespace apb::nn {
 namespace {
 
-RowMatrix Random(int64_t rows, int64_t cols, uint64_t seed) {
-  Rng rng(seed);
-  RowMatrix m(rows, cols);
-  for (int64_t i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng.Normal());
-  return m;
-}
-
-void SetFlops(benchmark::State& state, double flops_per_iteration) {
-  state.counters["GFLOP/s"] = benchmark::Counter(flops_per_iteration * 1e-9,
-                                                 benchmark::Counter::kIsIterationInvariantRate);
-}
+using bench::Random;
+using bench::SetFlops;
 
 // ---- baseline: large square GEMM, our tiled wrapper and Eigen's own product ----
 void BM_LargeGemmTiled(benchmark::State& state) {

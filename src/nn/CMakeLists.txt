@@ -5,6 +5,7 @@ add_library(apb_nn STATIC
   apb_policy.cc
   checkpoint.cc
   gemm.cc
+  gemm_avx2.cc
   gemm_avx512.cc
   init.cc
   mlp.cc

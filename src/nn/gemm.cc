@@ -1,13 +1,14 @@
 #include "nn/gemm.h"
 
-#include "nn/gemm_avx512.h"
-
 #include <tbb/blocked_range2d.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 
+#include "nn/gemm_isa.h"
+
 namespace apb::nn {
+namespace gemm {
 namespace {
 
 using Stride = Eigen::OuterStride<>;
@@ -25,59 +26,56 @@ void WithOpBlock(Trans t, const float* x, int64_t ld, int64_t r0, int64_t c0, in
   }
 }
 
-// One output tile, summed over k tiles in increasing order.
-void GemmTile(Trans trans_a, Trans trans_b, int64_t m0, int64_t m1, int64_t n0, int64_t n1,
-              int64_t k, float alpha, const float* a, int64_t lda, const float* b,
-              int64_t ldb, float beta, float* c, int64_t ldc) {
-  Map c_tile(c + m0 * ldc + n0, m1 - m0, n1 - n0, Stride(ldc));
-  if (beta == 0.0f) {
-    c_tile.setZero();
-  } else if (beta != 1.0f) {
-    c_tile *= beta;
-  }
-  for (int64_t k0 = 0; k0 < k; k0 += kGemmTileK) {
-    const int64_t kk = std::min(kGemmTileK, k - k0);
-    WithOpBlock(trans_a, a, lda, m0, k0, m1 - m0, kk, [&](const auto& a_blk) {
-      WithOpBlock(trans_b, b, ldb, k0, n0, kk, n1 - n0, [&](const auto& b_blk) {
-        c_tile.noalias() += alpha * a_blk * b_blk;
-      });
-    });
-  }
-}
-
-using TileFn = void (*)(Trans, Trans, int64_t, int64_t, int64_t, int64_t, int64_t, float,
-                       const float*, int64_t, const float*, int64_t, float, float*, int64_t);
-
-// Chosen from the whole product's width, so that every tile, and every row panel a caller
-// computes on its own, runs the same kernel.
-TileFn ChooseTile(int64_t n) {
-#if defined(__AVX512F__)
-  if (n >= kPackedGemmMinCols) return PackedGemmTile;
-#endif
-  (void)n;
-  return GemmTile;
+// The SIMD kernels of the instruction set the build targets: AVX-512 over AVX2.
+const IsaKernels* BuildKernels() {
+  const IsaKernels* avx512 = Avx512Kernels();
+  return avx512 != nullptr ? avx512 : Avx2Kernels();
 }
 
 }  // namespace
 
-void Gemm(Trans trans_a, Trans trans_b, int64_t m, int64_t n, int64_t k, float alpha,
-          const float* a, int64_t lda, const float* b, int64_t ldb, float beta, float* c,
-          int64_t ldc, Exec exec) {
-  if (m <= 0 || n <= 0) return;
-  if (m == 1 && n > 1) {
-    // Eigen's GEMV heap-allocates for a single-row result; C^T = op(B)^T op(A)^T has one column
-    auto flip = [](Trans t) { return t == Trans::kNo ? Trans::kYes : Trans::kNo; };
-    return Gemm(flip(trans_b), flip(trans_a), n, 1, k, alpha, b, ldb, a, lda, beta, c, 1, exec);
+void EigenTile(const Problem& p, int64_t m0, int64_t m1, int64_t n0, int64_t n1) {
+  Map c_tile(p.c + m0 * p.ldc + n0, m1 - m0, n1 - n0, Stride(p.ldc));
+  if (p.beta == 0.0f) {
+    c_tile.setZero();
+  } else if (p.beta != 1.0f) {
+    c_tile *= p.beta;
+  }
+  for (int64_t k0 = 0; k0 < p.k; k0 += kGemmTileK) {  // fixed order over k panels
+    const int64_t kk = std::min(kGemmTileK, p.k - k0);
+    WithOpBlock(p.trans_a, p.a, p.lda, m0, k0, m1 - m0, kk, [&](const auto& a_blk) {
+      WithOpBlock(p.trans_b, p.b, p.ldb, k0, n0, kk, n1 - n0,
+                  [&](const auto& b_blk) { c_tile.noalias() += p.alpha * a_blk * b_blk; });
+    });
+  }
+}
+
+TileFn ChooseTile(Trans trans_a, Trans trans_b, int64_t n, int64_t k) {
+  const IsaKernels* isa = BuildKernels();
+  if (isa == nullptr) return EigenTile;
+  if (n < kNarrowCols && k >= kDotMinDepth && trans_a == Trans::kNo && trans_b == Trans::kYes)
+    return isa->dot;
+  if (n < kNarrowCols && trans_a == Trans::kYes && trans_b == Trans::kNo) return isa->chain_t;
+  return isa->chain;
+}
+
+void RunTiles(TileFn tile, const Problem& p, Exec exec) {
+  if (p.m <= 0 || p.n <= 0) return;
+  if (p.k <= 0) {  // no products: C = beta * C
+    for (int64_t i = 0; i < p.m; ++i)
+      for (int64_t j = 0; j < p.n; ++j) {
+        float& c = p.c[i * p.ldc + j];
+        c = p.beta == 0.0f ? 0.0f : p.beta * c;
+      }
+    return;
   }
   const int64_t tile_m = exec == Exec::kSerial ? kGemmTileSerial : kGemmTileParallelM;
   const int64_t tile_n = kGemmTileSerial;
-  const int64_t tiles_m = (m + tile_m - 1) / tile_m;
-  const int64_t tiles_n = (n + tile_n - 1) / tile_n;
-  const TileFn tile = ChooseTile(n);
+  const int64_t tiles_m = (p.m + tile_m - 1) / tile_m;
+  const int64_t tiles_n = (p.n + tile_n - 1) / tile_n;
   auto run = [&](int64_t tm, int64_t tn) {
     const int64_t m0 = tm * tile_m, n0 = tn * tile_n;
-    tile(trans_a, trans_b, m0, std::min(m, m0 + tile_m), n0, std::min(n, n0 + tile_n), k, alpha,
-         a, lda, b, ldb, beta, c, ldc);
+    tile(p, m0, std::min(p.m, m0 + tile_m), n0, std::min(p.n, n0 + tile_n));
   };
   if (exec == Exec::kSerial || tiles_m * tiles_n == 1) {
     for (int64_t tm = 0; tm < tiles_m; ++tm)
@@ -87,9 +85,28 @@ void Gemm(Trans trans_a, Trans trans_b, int64_t m, int64_t n, int64_t k, float a
   tbb::parallel_for(tbb::blocked_range2d<int64_t>(0, tiles_m, 1, 0, tiles_n, 1),
                     [&](const tbb::blocked_range2d<int64_t>& r) {
                       for (int64_t tm = r.rows().begin(); tm < r.rows().end(); ++tm)
-                        for (int64_t tn = r.cols().begin(); tn < r.cols().end(); ++tn)
-                          run(tm, tn);
+                        for (int64_t tn = r.cols().begin(); tn < r.cols().end(); ++tn) run(tm, tn);
                     });
+}
+
+}  // namespace gemm
+
+void Gemm(Trans trans_a, Trans trans_b, int64_t m, int64_t n, int64_t k, float alpha,
+          const float* a, int64_t lda, const float* b, int64_t ldb, float beta, float* c,
+          int64_t ldc, Exec exec) {
+  if (m == 1 && n > 1) {
+    // one row of C: C^T = op(B)^T op(A)^T has one column (Eigen's GEMV heap-allocates for a
+    // single-row result; the SIMD kernels are faster with the long side in their vectors)
+    auto flip = [](Trans t) { return t == Trans::kNo ? Trans::kYes : Trans::kNo; };
+    return Gemm(flip(trans_b), flip(trans_a), n, 1, k, alpha, b, ldb, a, lda, beta, c, 1, exec);
+  }
+  const gemm::Problem p{trans_a, trans_b, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc};
+  gemm::RunTiles(gemm::ChooseTile(trans_a, trans_b, n, k), p, exec);
+}
+
+const char* GemmKernelName() {
+  const gemm::IsaKernels* isa = gemm::BuildKernels();
+  return isa != nullptr ? isa->name : "eigen";
 }
 
 }  // namespace apb::nn

@@ -1,8 +1,8 @@
-// Row-major single-precision GEMM: our AVX-512 kernel for wide outputs in a build for an
-// AVX-512 CPU (gemm_avx512.h), Eigen's kernel otherwise, tiled so that
-//  - Eigen never heap-allocates its packing buffers (each call's blocks fit its stack limit), and
-//  - the work splits into a fixed grid of output tiles: every tile sums over k in the same fixed
-//    order whichever thread runs it, so results are bit-identical for any thread count.
+// Row-major single-precision GEMM over SIMD kernels for the CPU the build targets (AVX-512 or
+// AVX2+FMA, gemm_isa.h; Eigen's kernel on other CPUs), tiled so that the work splits into a
+// fixed grid of output tiles. Every output element's value depends on the product's shape and
+// operands only: not on the tiling, the thread count, or which rows a caller asks for (a row
+// panel of C equals the same rows of the whole product). Nothing is heap-allocated.
 #pragma once
 
 #include <cstdint>
@@ -20,11 +20,16 @@ void Gemm(Trans trans_a, Trans trans_b, int64_t m, int64_t n, int64_t k, float a
           const float* a, int64_t lda, const float* b, int64_t ldb, float beta, float* c,
           int64_t ldc, Exec exec);
 
+// The kernel family this build runs, e.g. "avx512 8x32", "avx2 6x16" or "eigen" (for
+// `apb --version` and run records: results differ in the last bits between families).
+const char* GemmKernelName();
+
 // Output tiles: kGemmTileSerial square for a serial call (one tile packs each operand once);
 // kGemmTileParallelM rows x kGemmTileSerial columns for a parallel one (row panels, enough to
 // spread). The size follows the Exec mode, which a caller fixes from the problem's shape, never
-// from the thread count. k is summed in panels of kGemmTileK. The largest packed block, 256 x 256 floats (256 KiB), stays under the
-// Eigen stack-allocation limit that CMakeLists.txt sets (EIGEN_STACK_ALLOCATION_LIMIT).
+// from the thread count. k is summed in panels of kGemmTileK. The largest packed block,
+// 256 x 256 floats (256 KiB), stays under the Eigen stack-allocation limit that CMakeLists.txt
+// sets (EIGEN_STACK_ALLOCATION_LIMIT).
 inline constexpr int64_t kGemmTileSerial = 256;
 inline constexpr int64_t kGemmTileParallelM = 128;
 inline constexpr int64_t kGemmTileK = 256;

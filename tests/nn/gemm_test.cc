@@ -4,7 +4,9 @@
 #include <tbb/global_control.h>
 
 #include <limits>
+#include <string>
 
+#include "nn/gemm_isa.h"
 #include "test_util.h"
 
 namespace apb::nn {
@@ -17,7 +19,10 @@ float OpAt(Trans t, const RowMatrix& x, int64_t r, int64_t c) {
   return t == Trans::kNo ? x(r, c) : x(c, r);
 }
 
-struct Case { Trans ta, tb; int64_t m, n, k; };
+struct Case {
+  Trans ta, tb;
+  int64_t m, n, k;
+};
 
 class GemmTest : public ::testing::TestWithParam<Case> {};
 
@@ -35,32 +40,29 @@ TEST_P(GemmTest, MatchesNaiveOracle) {
       for (int64_t p = 0; p < c.k; ++p) s += double(OpAt(c.ta, a, i, p)) * OpAt(c.tb, b, p, j);
       expect(i, j) = static_cast<float>(alpha * s + beta * out(i, j));
     }
-  Gemm(c.ta, c.tb, c.m, c.n, c.k, alpha, a.data(), a.cols(), b.data(), b.cols(), beta,
-       out.data(), out.cols(), Exec::kParallel);
+  Gemm(c.ta, c.tb, c.m, c.n, c.k, alpha, a.data(), a.cols(), b.data(), b.cols(), beta, out.data(),
+       out.cols(), Exec::kParallel);
   testing::ExpectNear(View(out), View(expect), 1e-4 * std::sqrt(double(c.k)), "gemm");
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Shapes, GemmTest,
-    ::testing::Values(Case{Trans::kNo, Trans::kNo, 300, 130, 600},
-                      Case{Trans::kNo, Trans::kYes, 257, 129, 23},
-                      Case{Trans::kYes, Trans::kNo, 129, 300, 513},
-                      Case{Trans::kYes, Trans::kYes, 5, 7, 3},
-                      Case{Trans::kNo, Trans::kYes, 256, 1, 256},
-                      Case{Trans::kYes, Trans::kNo, 1, 300, 257},
-                      Case{Trans::kNo, Trans::kYes, 1, 140, 9},
-                      // wide outputs (the AVX-512 kernel): ragged row blocks and column strips,
-                      // fewer rows than one register block, several k panels
-                      Case{Trans::kYes, Trans::kYes, 37, 70, 300},
-                      Case{Trans::kNo, Trans::kNo, 3, 40, 5},
-                      Case{Trans::kNo, Trans::kYes, 13, 32, 1}));
+    ::testing::Values(
+        Case{Trans::kNo, Trans::kNo, 300, 130, 600}, Case{Trans::kNo, Trans::kYes, 257, 129, 23},
+        Case{Trans::kYes, Trans::kNo, 129, 300, 513}, Case{Trans::kYes, Trans::kYes, 5, 7, 3},
+        Case{Trans::kNo, Trans::kYes, 256, 1, 256}, Case{Trans::kYes, Trans::kNo, 1, 300, 257},
+        Case{Trans::kNo, Trans::kYes, 1, 140, 9},
+        // wide outputs (the AVX-512 kernel): ragged row blocks and column strips,
+        // fewer rows than one register block, several k panels
+        Case{Trans::kYes, Trans::kYes, 37, 70, 300}, Case{Trans::kNo, Trans::kNo, 3, 40, 5},
+        Case{Trans::kNo, Trans::kYes, 13, 32, 1}));
 
 TEST(Gemm, BetaZeroIgnoresNaNInOutput) {
-  for (const int64_t n : {5, 40}) {  // Eigen's kernel and the AVX-512 one
+  for (const int64_t n : {1, 5, 40}) {  // the dot kernel and the chain kernel
     Rng rng(2);
-    RowMatrix a = RandomMatrix(9, 3, rng), b = RandomMatrix(3, n, rng);
+    RowMatrix a = RandomMatrix(9, 300, rng), b = RandomMatrix(n, 300, rng);
     RowMatrix c = RowMatrix::Constant(9, n, std::numeric_limits<float>::quiet_NaN());
-    Gemm(Trans::kNo, Trans::kNo, 9, n, 3, 1.0f, a.data(), 3, b.data(), n, 0.0f, c.data(), n,
+    Gemm(Trans::kNo, Trans::kYes, 9, n, 300, 1.0f, a.data(), 300, b.data(), 300, 0.0f, c.data(), n,
          Exec::kSerial);
     EXPECT_TRUE(c.allFinite()) << "n = " << n;
   }
@@ -72,30 +74,62 @@ TEST(Gemm, BetaOneAccumulatesAndLeavesOtherColumnsAlone) {
   RowMatrix a = RandomMatrix(10, 300, rng), b = RandomMatrix(300, 40, rng);
   RowMatrix c = RandomMatrix(10, 50, rng);
   const RowMatrix before = c;
-  Gemm(Trans::kNo, Trans::kNo, 10, 40, 300, 1.0f, a.data(), 300, b.data(), 40, 1.0f, c.data(),
-       50, Exec::kSerial);
+  Gemm(Trans::kNo, Trans::kNo, 10, 40, 300, 1.0f, a.data(), 300, b.data(), 40, 1.0f, c.data(), 50,
+       Exec::kSerial);
   const RowMatrix expect = before.leftCols(40) + a * b;
   EXPECT_LT((c.leftCols(40) - expect).cwiseAbs().maxCoeff(), 1e-3f);
   EXPECT_TRUE(c.rightCols(10) == before.rightCols(10));
 }
 
-TEST(Gemm, WideRowPanelEqualsTheSameRowsOfTheWholeProduct) {
-  // the AVX-512 kernel's promise (gemm_avx512.h); Eigen's kernel keeps no such promise
-#if !defined(__AVX512F__)
-  GTEST_SKIP() << "built without AVX-512";
-#endif
-  for (const int64_t n : {32, 256}) {
+TEST(Gemm, RowPanelEqualsTheSameRowsOfTheWholeProduct) {
+  // the SIMD kernels' promise (gemm.h); Eigen's kernel keeps no such promise
+  if (std::string(GemmKernelName()) == "eigen") GTEST_SKIP() << "built without AVX2";
+  for (const int64_t n : {1, 6, 23, 32, 256}) {
     Rng rng(5);
     RowMatrix a = RandomMatrix(300, 64, rng), b = RandomMatrix(n, 64, rng);
     RowMatrix whole(300, n), panel(37, n);
-    Gemm(Trans::kNo, Trans::kYes, 300, n, 64, 1.0f, a.data(), 64, b.data(), 64, 0.0f,
-         whole.data(), n, Exec::kParallel);
+    Gemm(Trans::kNo, Trans::kYes, 300, n, 64, 1.0f, a.data(), 64, b.data(), 64, 0.0f, whole.data(),
+         n, Exec::kParallel);
     Gemm(Trans::kNo, Trans::kYes, 37, n, 64, 1.0f, a.data() + 101 * 64, 64, b.data(), 64, 0.0f,
          panel.data(), n, Exec::kSerial);
     EXPECT_TRUE(testing::BitEqual({panel.data(), size_t(panel.size())},
                                   {whole.data() + 101 * n, size_t(panel.size())}))
         << "n = " << n;
   }
+}
+
+TEST(Gemm, KernelNameNamesTheBuildsInstructionSet) {
+  const std::string name = GemmKernelName();
+#if defined(__AVX512F__)
+  EXPECT_EQ(name, "avx512 8x32");
+#elif defined(__AVX2__) && defined(__FMA__)
+  EXPECT_EQ(name, "avx2 6x16");
+#else
+  EXPECT_EQ(name, "eigen");
+#endif
+}
+
+// Narrow products take the dot kernel (forward, k >= kDotMinDepth) or the transposed chain
+// kernel (weight gradients); the rest the chain kernel. Which one shows in the bits.
+TEST(Gemm, RunsTheKernelItsShapeCallsFor) {
+  const gemm::IsaKernels* isa = gemm::Avx512Kernels() ? gemm::Avx512Kernels() : gemm::Avx2Kernels();
+  if (isa == nullptr) GTEST_SKIP() << "built without AVX2";
+  EXPECT_EQ(gemm::ChooseTile(Trans::kNo, Trans::kYes, 6, 256), isa->dot);
+  EXPECT_EQ(gemm::ChooseTile(Trans::kNo, Trans::kYes, 6, 17), isa->chain);
+  EXPECT_EQ(gemm::ChooseTile(Trans::kNo, Trans::kYes, 32, 256), isa->chain);
+  EXPECT_EQ(gemm::ChooseTile(Trans::kYes, Trans::kNo, 23, 256), isa->chain_t);
+  EXPECT_EQ(gemm::ChooseTile(Trans::kYes, Trans::kNo, 32, 256), isa->chain);
+  EXPECT_EQ(gemm::ChooseTile(Trans::kNo, Trans::kNo, 23, 256), isa->chain);
+  Rng rng(6);
+  RowMatrix a = RandomMatrix(50, 256, rng), b = RandomMatrix(6, 256, rng);
+  RowMatrix c(50, 6), direct(50, 6);
+  Gemm(Trans::kNo, Trans::kYes, 50, 6, 256, 1.0f, a.data(), 256, b.data(), 256, 0.0f, c.data(), 6,
+       Exec::kParallel);
+  gemm::RunTiles(isa->dot,
+                 {Trans::kNo, Trans::kYes, 50, 6, 256, 1.0f, a.data(), 256, b.data(), 256, 0.0f,
+                  direct.data(), 6},
+                 Exec::kSerial);
+  EXPECT_TRUE(c == direct);
 }
 
 TEST(Gemm, BitIdenticalOnOneAndTwoThreads) {
@@ -115,8 +149,8 @@ TEST(Gemm, BitIdenticalOnOneAndTwoThreads) {
   }
   EXPECT_TRUE(testing::BitEqual({c1.data(), size_t(c1.size())}, {c2.data(), size_t(c2.size())}));
   RowMatrix c3(300, 260);
-  Gemm(Trans::kYes, Trans::kNo, 300, 260, 700, 1.0f, a.data(), 300, b.data(), 260, 0.0f,
-       c3.data(), 260, Exec::kSerial);
+  Gemm(Trans::kYes, Trans::kNo, 300, 260, 700, 1.0f, a.data(), 300, b.data(), 260, 0.0f, c3.data(),
+       260, Exec::kSerial);
   EXPECT_TRUE(testing::BitEqual({c1.data(), size_t(c1.size())}, {c3.data(), size_t(c3.size())}));
 }
 

@@ -94,6 +94,21 @@ inline RowMatrix NaiveAffine(const RowMatrix& x, const float* w, const float* b,
   return y;
 }
 
+// C = alpha * op(A) op(B) + beta * C (beta == 0: C's old contents ignored), naive, in double;
+// row-major with leading dimensions, like nn::Gemm. t_a / t_b: whether A / B are transposed.
+inline void NaiveGemm(bool t_a, bool t_b, int64_t m, int64_t n, int64_t k, float alpha,
+                      const float* a, int64_t lda, const float* b, int64_t ldb, float beta,
+                      float* c, int64_t ldc) {
+  for (int64_t i = 0; i < m; ++i)
+    for (int64_t j = 0; j < n; ++j) {
+      double s = 0;
+      for (int64_t p = 0; p < k; ++p)
+        s += double(t_a ? a[p * lda + i] : a[i * lda + p]) * (t_b ? b[j * ldb + p] : b[p * ldb + j]);
+      float& out = c[i * ldc + j];
+      out = static_cast<float>(alpha * s + (beta == 0.0f ? 0.0 : double(beta) * out));
+    }
+}
+
 inline void ExpectNear(ConstMatrixView a, ConstMatrixView b, double tol, const char* what) {
   ASSERT_EQ(a.rows, b.rows) << what;
   ASSERT_EQ(a.cols, b.cols) << what;
