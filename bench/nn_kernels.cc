@@ -14,7 +14,9 @@
 namespace apb::nn {
 namespace {
 
+using bench::MlpPass;
 using bench::Random;
+using bench::RunMlp;
 using bench::SetFlops;
 
 // ---- baseline: large square GEMM, our tiled wrapper and Eigen's own product ----
@@ -58,40 +60,17 @@ void BM_Layer256(benchmark::State& state) {
 }
 BENCHMARK(BM_Layer256)->ArgsProduct({{256, 512, 7680}, {1, 2}})->Unit(benchmark::kMicrosecond)->UseRealTime();
 
-// Forward + backward of one Mlp with weight gradients; d_x only if `input_grad`.
-void RunMlp(benchmark::State& state, int tasks, std::vector<int64_t> dims, Activation out,
-            int64_t rows_per_task, bool input_grad) {
-  tbb::global_control ctl(tbb::global_control::max_allowed_parallelism, state.range(1));
-  ParamSet params;
-  Mlp mlp(params, "m", tasks, dims, Activation::kRelu, out, params.AddGroup("g"));
-  params.Allocate();
-  Rng rng(6);
-  for (int k = 0; k < tasks; ++k) mlp.InitFanInUniform(k, rng);
-  const int64_t rows = tasks * rows_per_task;
-  RowMatrix x = Random(rows, dims.front(), 7), dy = Random(rows, dims.back(), 8);
-  RowMatrix dx(rows, dims.front());
-  MatrixView dx_view = View(dx);
-  MlpCache cache = mlp.MakeCache(rows);
-  for (auto _ : state) {
-    params.ZeroGrad();
-    mlp.Forward(View(x), rows_per_task, cache);
-    mlp.Backward(View(x), View(dy), rows_per_task, cache, 1.0f, true,
-                 input_grad ? &dx_view : nullptr);
-    benchmark::DoNotOptimize(params.grads().data());
-  }
-  const double first = 2.0 * rows * dims[0] * dims[1];
-  SetFlops(state, 3 * mlp.ForwardFlops(rows) - (input_grad ? 0.0 : first));
-}
-
 // (a) one critic network (17+6) -> 256 -> 256 -> 1, batch = range(0)
 void BM_Critic(benchmark::State& state) {
-  RunMlp(state, 1, {23, 256, 256, 1}, Activation::kNone, state.range(0), false);
+  RunMlp(state, {1, {23, 256, 256, 1}, Activation::kRelu, Activation::kNone}, state.range(0),
+         MlpPass::kWeightGrads);
 }
 BENCHMARK(BM_Critic)->ArgsProduct({{256, 512}, {1, 2}})->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 // (b) the shared backbone 17 -> 256 -> 256 -> 6 over 30 tasks x range(0) rows, d_x for g
 void BM_Backbone30(benchmark::State& state) {
-  RunMlp(state, 1, {17, 256, 256, 6}, Activation::kNone, 30 * state.range(0), true);
+  RunMlp(state, {1, {17, 256, 256, 6}, Activation::kRelu, Activation::kNone},
+         30 * state.range(0), MlpPass::kAllGrads);
 }
 BENCHMARK(BM_Backbone30)->ArgsProduct({{256}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime();
 

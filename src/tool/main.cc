@@ -7,13 +7,20 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/cpu_info.h"
 #include "common/error.h"
+#include "nn/gemm.h"
 #include "tool/commands.h"
 #include "tool/invocation.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"apb: Adaptive Policy Backbone meta-RL on multicore CPUs (version " APB_VERSION ")"};
   app.require_subcommand(1);
+  // the machine and kernel a result depends on (docs/conventions.md: ISAs differ in the bits)
+  app.set_version_flag("--version", [] {
+    return std::string("apb ") + APB_VERSION + "\ncpu: " + apb::CpuModel() +
+           "\ngemm: " + apb::nn::GemmKernelName();
+  });
   apb::tool::RegisterBenchSim(app);
   apb::tool::RegisterTd3(app);
   apb::tool::RegisterMetaTrain(app);
