@@ -69,8 +69,11 @@ void RunTiles(TileFn tile, const Problem& p, Exec exec) {
       }
     return;
   }
-  const int64_t tile_m = exec == Exec::kSerial ? kGemmTileSerial : kGemmTileParallelM;
-  const int64_t tile_n = kGemmTileSerial;
+  int64_t tile_m = exec == Exec::kSerial ? kGemmTileSerial : kGemmTileParallelM;
+  int64_t tile_n = kGemmTileSerial;
+  if (tile != EigenTile && p.m >= 2 * kTileLarge && p.n >= 2 * kTileLarge) {
+    tile_m = tile_n = kTileLarge;  // the SIMD kernels' bits do not depend on the tiling
+  }
   const int64_t tiles_m = (p.m + tile_m - 1) / tile_m;
   const int64_t tiles_n = (p.n + tile_n - 1) / tile_n;
   auto run = [&](int64_t tm, int64_t tn) {

@@ -26,10 +26,11 @@ const char* GemmKernelName();
 
 // Output tiles: kGemmTileSerial square for a serial call (one tile packs each operand once);
 // kGemmTileParallelM rows x kGemmTileSerial columns for a parallel one (row panels, enough to
-// spread). The size follows the Exec mode, which a caller fixes from the problem's shape, never
-// from the thread count. k is summed in panels of kGemmTileK. The largest packed block,
-// 256 x 256 floats (256 KiB), stays under the Eigen stack-allocation limit that CMakeLists.txt
-// sets (EIGEN_STACK_ALLOCATION_LIMIT).
+// spread); larger squares for large products (gemm_isa.h). The size follows the Exec mode and
+// the shape, which a caller fixes from the problem, never from the thread count. k is summed in
+// panels of kGemmTileK. Eigen's kernel (builds without AVX2) packs at most 256 x 256 floats
+// (256 KiB), under the Eigen stack-allocation limit that CMakeLists.txt sets
+// (EIGEN_STACK_ALLOCATION_LIMIT).
 inline constexpr int64_t kGemmTileSerial = 256;
 inline constexpr int64_t kGemmTileParallelM = 128;
 inline constexpr int64_t kGemmTileK = 256;

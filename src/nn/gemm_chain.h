@@ -47,6 +47,27 @@ void CopyPadded(const float* src, int64_t ld, int64_t rows, int cols, int width,
       V::Store(dst + q * width + v, V::LoadMasked(src + q * ld + v, V::MakeMask(cols - v)));
 }
 
+// op(A)[i0:i0+rows, k0:k0+kk] as (kk x 8): rows <= 8 values per k, contiguous.
+inline void PackA(const Problem& p, int64_t i0, int rows, int64_t k0, int64_t kk, float* out) {
+  if (p.trans_a == Trans::kYes) {  // already contiguous per k, at stride lda
+    const __m256i mask = Lanes8::MakeMask(rows);
+    for (int64_t q = 0; q < kk; ++q)
+      _mm256_storeu_ps(out + q * 8, _mm256_maskload_ps(p.a + (k0 + q) * p.lda + i0, mask));
+    return;
+  }
+  const float* a = p.a + i0 * p.lda + k0;
+  int64_t q0 = 0;
+  for (; q0 + 8 <= kk; q0 += 8) {
+    __m256 r[8];
+    for (int i = 0; i < 8; ++i)
+      r[i] = i < rows ? _mm256_loadu_ps(a + i * p.lda + q0) : _mm256_setzero_ps();
+    Transpose8x8(r);
+    for (int i = 0; i < 8; ++i) _mm256_storeu_ps(out + (q0 + i) * 8, r[i]);
+  }
+  for (; q0 < kk; ++q0)
+    for (int i = 0; i < 8; ++i) out[q0 * 8 + i] = i < rows ? a[i * p.lda + q0] : 0.0f;
+}
+
 // op(B)[k0:k0+kk, n0:n1] as strips of `width` columns, each (kk x width), zero-padded.
 template <class V>
 void PackB(const Problem& p, int64_t k0, int64_t kk, int64_t n0, int64_t n1, int width,
@@ -68,8 +89,9 @@ void ChainTile(const Problem& p, int64_t m0, int64_t m1, int64_t n0, int64_t n1)
   static constexpr std::array<ChainFn, kRows> kTables[2] = {
       // [A transposed][rows - 1]
       RowsTable<V, kVecs, false, false>(Seq()), RowsTable<V, kVecs, true, false>(Seq())};
-  // On the stack like Eigen's own packing buffers: 256 KiB.
-  alignas(64) float packed[kGemmTileK * kGemmTileSerial];
+  // On the stack like Eigen's own packing buffers: 512 KiB.
+  alignas(64) float packed[kGemmTileK * kTileLarge];
+  alignas(64) float packed_a[kGemmTileK * 8];
   // A single row block uses each element of B once: packing would cost more than it saves,
   // unless the columns are ragged.
   const bool pack = p.trans_b == Trans::kYes || m1 - m0 > kRows || (n1 - n0) % kCols != 0;
@@ -82,16 +104,24 @@ void ChainTile(const Problem& p, int64_t m0, int64_t m1, int64_t n0, int64_t n1)
       ChainBlock x;
       x.a = a_by_p ? p.a + k0 * p.lda + i0 : p.a + i0 * p.lda + k0;
       x.a_step = p.lda;
-      x.k = kk;
-      x.ldb = pack ? kCols : p.ldb;
-      x.ldc = p.ldc;
-      x.update = {p.alpha, p.beta, k0 == 0};
-      for (int64_t c0 = n0; c0 < n1; c0 += kCols) {
-        x.cols = static_cast<int>(std::min<int64_t>(kCols, n1 - c0));
-        x.b = pack ? packed + (c0 - n0) * kk : p.b + k0 * p.ldb + c0;
-        x.c = p.c + i0 * p.ldc + c0;
-        kTables[a_by_p][rows - 1](x);
+      bool a_packed = a_by_p;
+      if (n1 - n0 > kCols) {  // reused by several strips: contiguous is faster
+        PackA(p, i0, rows, k0, kk, packed_a);
+        x.a = packed_a;
+        x.a_step = 8;
+        a_packed = true;
       }
+      x.b = pack ? packed : p.b + k0 * p.ldb + n0;
+      x.ldb = pack ? kCols : p.ldb;
+      x.b_step = pack ? kk * kCols : kCols;
+      x.k = kk;
+      x.c = p.c + i0 * p.ldc + n0;
+      x.ldc = p.ldc;
+      x.c_step = kCols;
+      x.strips = static_cast<int>((n1 - n0 + kCols - 1) / kCols);
+      x.cols = static_cast<int>(n1 - n0 - (x.strips - 1) * kCols);
+      x.update = {p.alpha, p.beta, k0 == 0};
+      kTables[a_packed][rows - 1](x);
     }
   }
 }
@@ -133,20 +163,31 @@ void ChainTileT(const Problem& p, int64_t m0, int64_t m1, int64_t n0, int64_t n1
       x.k = kk;
       x.ldc = p.ldc;
       x.update = {p.alpha, p.beta, k0 == 0};
-      for (int64_t i0 = m0; i0 < m1; i0 += width) {
-        x.cols = static_cast<int>(std::min<int64_t>(width, m1 - i0));
-        x.b = p.a + k0 * p.lda + i0;
+      const int64_t full = (m1 - m0) / width;  // blocks of op(A)^T read in place
+      if (full > 0) {
+        x.b = p.a + k0 * p.lda + m0;
         x.ldb = p.lda;
-        if (x.cols < width) {
-          if (ragged_at != i0 || ragged_width != width) {
-            CopyPadded<V>(x.b, p.lda, kk, x.cols, width, ragged);
-            ragged_at = i0;
-            ragged_width = width;
-          }
-          x.b = ragged;
-          x.ldb = width;
+        x.b_step = width;
+        x.c = p.c + m0 * p.ldc + j0;
+        x.c_step = width * p.ldc;
+        x.strips = static_cast<int>(full);
+        x.cols = width;
+        kTable[rows - 1](x);
+      }
+      const int64_t i0 = m0 + full * width;
+      if (i0 < m1) {  // the ragged end, zero-padded to the block's width
+        x.cols = static_cast<int>(m1 - i0);
+        if (ragged_at != i0 || ragged_width != width) {
+          CopyPadded<V>(p.a + k0 * p.lda + i0, p.lda, kk, x.cols, width, ragged);
+          ragged_at = i0;
+          ragged_width = width;
         }
+        x.b = ragged;
+        x.ldb = width;
+        x.b_step = 0;
         x.c = p.c + i0 * p.ldc + j0;
+        x.c_step = 0;
+        x.strips = 1;
         kTable[rows - 1](x);
       }
     }

@@ -23,7 +23,11 @@ struct Problem {
   int64_t ldc;
 };
 
-// Computes the output tile C[m0:m1, n0:n1] over the whole k, with (n1 - n0) <= kGemmTileSerial.
+// Products at least twice as large in m and n run in kTileLarge squares on the SIMD kernels:
+// each packed panel of B serves more rows, each packed block of A more columns.
+inline constexpr int64_t kTileLarge = 512;
+
+// Computes the output tile C[m0:m1, n0:n1] over the whole k, with (n1 - n0) <= kTileLarge.
 using TileFn = void (*)(const Problem& p, int64_t m0, int64_t m1, int64_t n0, int64_t n1);
 
 // The kernels of one instruction set. Two summation orders (gemm_simd.h):

@@ -93,16 +93,21 @@ inline void Update8(float* dst, __m256 acc, int n, const Update& u) {
 // ---- the chain micro-kernel ----
 
 // One register block: out(r, q) = sum_p a(r, p) * b(p, q) for r < kRows, q < cols.
+// `strips` register blocks side by side: out(r, q) = sum_p a(r, p) * b(p, q) for r < kRows
+// and the block's columns (all of them but in the last block, `cols` there).
 struct ChainBlock {
   // a (kRows x k), broadcast: kAByP ? a[p * a_step + r] : a[r * a_step + p]
   const float* a;
   int64_t a_step;
   const float* b;  // (k x cols), vectors: b[p * ldb + q], readable up to kVecs * kLanes
   int64_t ldb;
+  int64_t b_step;  // from one block's b to the next
   int64_t k;
   // out(r, q) goes to c[r * ldc + q], or with transposed_c to c[q * ldc + r]
   float* c;
   int64_t ldc;
+  int64_t c_step;  // from one block's c to the next
+  int strips;
   int cols;
   Update update;
 };
@@ -112,7 +117,7 @@ struct ChainBlock {
 // the stack and store it in every step of the k loop.
 template <class V, int kRows, int kVecs, bool kTransposedC>
 [[gnu::always_inline]] inline void StoreChainBlock(const typename V::Reg (&acc)[kRows][kVecs],
-                                                   const ChainBlock& x) {
+                                                   float* c, int cols, const ChainBlock& x) {
   constexpr int L = V::kLanes;
   // a single row of C^T with unit stride is a row of C too
   if (!kTransposedC || (kRows == 1 && x.ldc == 1)) {
@@ -120,12 +125,12 @@ template <class V, int kRows, int kVecs, bool kTransposedC>
     for (int r = 0; r < kRows; ++r)
 #pragma GCC unroll 16
       for (int v = 0; v < kVecs; ++v) {
-        float* dst = x.c + r * x.ldc + v * L;
-        if (x.cols >= (v + 1) * L) {
+        float* dst = c + r * x.ldc + v * L;
+        if (cols >= (v + 1) * L) {
           V::Store(dst, UpdateVector<V>(
                             acc[r][v], [&] { return V::Load(dst); }, x.update));
-        } else if (x.cols > v * L) {
-          const auto m = V::MakeMask(x.cols - v * L);
+        } else if (cols > v * L) {
+          const auto m = V::MakeMask(cols - v * L);
           V::StoreMasked(dst, m,
                          UpdateVector<V>(
                              acc[r][v], [&] { return V::LoadMasked(dst, m); }, x.update));
@@ -135,22 +140,22 @@ template <class V, int kRows, int kVecs, bool kTransposedC>
     alignas(64) float out[kVecs * L];
 #pragma GCC unroll 16
     for (int v = 0; v < kVecs; ++v) V::Store(out + v * L, acc[0][v]);
-    for (int q = 0; q < x.cols; ++q) {
-      float* dst = x.c + q * x.ldc;
+    for (int q = 0; q < cols; ++q) {
+      float* dst = c + q * x.ldc;
       *dst = UpdateScalar(out[q], dst, x.update);
     }
   } else {
     static_assert(kRows <= 8, "a transposed store writes at most 8 values per row of C");
 #pragma GCC unroll 16
     for (int g = 0; g < kVecs * L / 8; ++g) {  // columns 8g..8g+7 of the block
-      if (8 * g >= x.cols) break;
+      if (8 * g >= cols) break;
       __m256 t[8];
 #pragma GCC unroll 8
       for (int r = 0; r < 8; ++r)
         t[r] = r < kRows ? V::Part8(acc[r][8 * g / L], (8 * g % L) / 8) : _mm256_setzero_ps();
       Transpose8x8(t);
-      for (int q = 0; q < 8 && 8 * g + q < x.cols; ++q)
-        Update8(x.c + (8 * g + q) * x.ldc, t[q], kRows, x.update);
+      for (int q = 0; q < 8 && 8 * g + q < cols; ++q)
+        Update8(c + (8 * g + q) * x.ldc, t[q], kRows, x.update);
     }
   }
 }
@@ -160,23 +165,33 @@ template <class V, int kRows, int kVecs, bool kAByP, bool kTransposedC>
   // Not inlined: inside the tile loops GCC runs out of registers and spills operands.
   using Reg = typename V::Reg;
   constexpr int L = V::kLanes;
-  Reg acc[kRows][kVecs];
-  for (auto& row : acc)
-    for (auto& v : row) v = V::Zero();
   // x's fields in locals: GCC cannot tell that stores to acc leave them unchanged
   const int64_t k = x.k, ldb = x.ldb, a_step = x.a_step;
   const float* a_row[kRows];  // kAByP: only a_row[0]
   for (int r = 0; r < kRows; ++r) a_row[r] = x.a + (kAByP ? r : r * a_step);
-  const float* bp = x.b;
-  for (int64_t p = 0; p < k; ++p, bp += ldb) {
-    Reg b[kVecs];
-    for (int v = 0; v < kVecs; ++v) b[v] = V::Load(bp + v * L);
-    for (int r = 0; r < kRows; ++r) {
-      const Reg a = V::Broadcast(kAByP ? a_row[0] + p * a_step + r : a_row[r] + p);
-      for (int v = 0; v < kVecs; ++v) acc[r][v] = V::Fma(a, b[v], acc[r][v]);
+  const float* b0 = x.b;
+  float* c = x.c;
+  for (int s = 0; s < x.strips; ++s, b0 += x.b_step, c += x.c_step) {
+    if (!kTransposedC && k >= 32) {  // C's lines arrive while the loop runs
+      for (int r = 0; r < kRows; ++r)
+        for (int v = 0; v < kVecs * L; v += 16)
+          _mm_prefetch(reinterpret_cast<const char*>(c + r * x.ldc + v), _MM_HINT_T0);
     }
+    Reg acc[kRows][kVecs];
+    for (auto& row : acc)
+      for (auto& v : row) v = V::Zero();
+    const float* bp = b0;
+    for (int64_t p = 0; p < k; ++p, bp += ldb) {
+      Reg b[kVecs];
+      for (int v = 0; v < kVecs; ++v) b[v] = V::Load(bp + v * L);
+      for (int r = 0; r < kRows; ++r) {
+        const Reg a = V::Broadcast(kAByP ? a_row[0] + p * a_step + r : a_row[r] + p);
+        for (int v = 0; v < kVecs; ++v) acc[r][v] = V::Fma(a, b[v], acc[r][v]);
+      }
+    }
+    StoreChainBlock<V, kRows, kVecs, kTransposedC>(acc, c, s + 1 < x.strips ? kVecs * L : x.cols,
+                                                   x);
   }
-  StoreChainBlock<V, kRows, kVecs, kTransposedC>(acc, x);
 }
 
 using ChainFn = void (*)(const ChainBlock&);

@@ -98,6 +98,32 @@ TEST(Gemm, RowPanelEqualsTheSameRowsOfTheWholeProduct) {
   }
 }
 
+TEST(Gemm, LargeProductsTileDifferentlyWithTheSameBits) {
+  // m, n >= 2 * kTileLarge: large tiles; 100-row panels: the ordinary ones
+  if (std::string(GemmKernelName()) == "eigen") GTEST_SKIP() << "built without AVX2";
+  const int64_t m = 1100, n = 1030, k = 300;
+  for (const Trans ta : {Trans::kNo, Trans::kYes}) {
+    Rng rng(7);
+    RowMatrix a = ta == Trans::kNo ? RandomMatrix(m, k, rng) : RandomMatrix(k, m, rng);
+    RowMatrix b = RandomMatrix(k, n, rng);
+    RowMatrix whole(m, n), panels(m, n);
+    Gemm(ta, Trans::kNo, m, n, k, 1.0f, a.data(), a.cols(), b.data(), n, 0.0f, whole.data(), n,
+         Exec::kParallel);
+    for (int64_t r0 = 0; r0 < m; r0 += 100) {
+      const float* a0 = ta == Trans::kNo ? a.data() + r0 * k : a.data() + r0;
+      Gemm(ta, Trans::kNo, 100, n, k, 1.0f, a0, a.cols(), b.data(), n, 0.0f,
+           panels.data() + r0 * n, n, Exec::kSerial);
+    }
+    EXPECT_TRUE(whole == panels);
+    for (int64_t s = 0; s < 50; ++s) {  // and some elements against the oracle
+      const int64_t i = (s * 389) % m, j = (s * 211) % n;
+      double expect = 0;
+      for (int64_t p = 0; p < k; ++p) expect += double(OpAt(ta, a, i, p)) * b(p, j);
+      EXPECT_NEAR(whole(i, j), expect, 1e-3 * (1 + std::abs(expect)));
+    }
+  }
+}
+
 TEST(Gemm, KernelNameNamesTheBuildsInstructionSet) {
   const std::string name = GemmKernelName();
 #if defined(__AVX512F__)
