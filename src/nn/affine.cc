@@ -1,5 +1,8 @@
 #include "nn/affine.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "nn/gemm.h"
 
 namespace apb::nn {
@@ -24,10 +27,18 @@ void AffineBackward(int64_t rows, int64_t in_dim, int64_t out_dim, const float* 
          d_w, in_dim, exec);
   }
   if (d_b != nullptr) {
-    // rows summed in order into a per-call partial, then scaled once: fixed order.
-    Eigen::Map<Eigen::RowVectorXf> db(d_b, out_dim);
-    Eigen::Map<const RowMatrix> dy(d_y, rows, out_dim);
-    db += scale * dy.colwise().sum();
+    // Each column: its rows summed in order, then scaled and added in one rounding, whatever the vector
+    // width or alignment (Eigen's colwise().sum() sums the columns it vectorises four rows at
+    // a time and the others one by one, and which are which depends on both: the AVX2 and
+    // AVX-512 builds would differ).
+    constexpr int64_t kChunk = 64;
+    for (int64_t j0 = 0; j0 < out_dim; j0 += kChunk) {
+      const int64_t w = std::min(kChunk, out_dim - j0);
+      float sum[kChunk] = {};
+      for (int64_t r = 0; r < rows; ++r)
+        for (int64_t j = 0; j < w; ++j) sum[j] += d_y[r * out_dim + j0 + j];
+      for (int64_t j = 0; j < w; ++j) d_b[j0 + j] = std::fma(scale, sum[j], d_b[j0 + j]);
+    }
   }
 }
 

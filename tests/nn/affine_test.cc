@@ -55,5 +55,28 @@ TEST(Affine, BackwardAccumulatesWeightGradsAndOverwritesInputGrads) {
   EXPECT_TRUE((f.c.transpose() * f.x).isApprox(dw1, 1e-5f));
 }
 
+// The bias gradient sums each column's rows in order, wherever it lies: its bits do not depend
+// on the address of d_b (a task's slice of a stacked slab) or the vector width of the build.
+TEST(Affine, BiasGradientBitsDoNotDependOnWhereItLies) {
+  Rng rng(9);
+  for (const int64_t out : {6, 17, 20, 256}) {
+    const int64_t rows = 256, in = 8;
+    RowMatrix x = RandomMatrix(rows, in, rng), w = RandomMatrix(out, in, rng);
+    RowMatrix d_y = RandomMatrix(rows, out, rng);
+    RowMatrix slab = RowMatrix::Zero(1, out + 16);
+    RowMatrix first(1, out);
+    for (int64_t offset = 0; offset < 16; ++offset) {
+      slab.setZero();
+      AffineBackward(rows, in, out, x.data(), w.data(), d_y.data(), 0.5f, nullptr, nullptr,
+                     slab.data() + offset, Exec::kSerial);
+      if (offset == 0) first = slab.leftCols(out);
+      EXPECT_TRUE(slab.middleCols(offset, out) == first) << "out " << out << " offset " << offset;
+    }
+    double s0 = 0;  // and it is the sum
+    for (int64_t r = 0; r < rows; ++r) s0 += d_y(r, 0);
+    EXPECT_NEAR(first(0, 0), 0.5 * s0, 1e-4);
+  }
+}
+
 }  // namespace
 }  // namespace apb::nn
