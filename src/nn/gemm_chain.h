@@ -47,25 +47,31 @@ void CopyPadded(const float* src, int64_t ld, int64_t rows, int cols, int width,
       V::Store(dst + q * width + v, V::LoadMasked(src + q * ld + v, V::MakeMask(cols - v)));
 }
 
-// op(A)[i0:i0+rows, k0:k0+kk] as (kk x 8): rows <= 8 values per k, contiguous.
-inline void PackA(const Problem& p, int64_t i0, int rows, int64_t k0, int64_t kk, float* out) {
-  if (p.trans_a == Trans::kYes) {  // already contiguous per k, at stride lda
-    const __m256i mask = Lanes8::MakeMask(rows);
-    for (int64_t q = 0; q < kk; ++q)
-      _mm256_storeu_ps(out + q * 8, _mm256_maskload_ps(p.a + (k0 + q) * p.lda + i0, mask));
-    return;
+// op(A)[i0:i0+rows, k0:k0+kk] as (kk x width): rows <= width values per k, contiguous; width
+// a multiple of 8.
+inline void PackA(const Problem& p, int64_t i0, int rows, int64_t k0, int64_t kk, int width,
+                  float* out) {
+  for (int g = 0; g < width; g += 8) {  // groups of 8 rows
+    const int n = std::min(8, std::max(0, rows - g));
+    if (p.trans_a == Trans::kYes) {  // already contiguous per k, at stride lda
+      const __m256i mask = Lanes8::MakeMask(n);
+      for (int64_t q = 0; q < kk; ++q)
+        _mm256_storeu_ps(out + q * width + g,
+                         _mm256_maskload_ps(p.a + (k0 + q) * p.lda + i0 + g, mask));
+      continue;
+    }
+    const float* a = p.a + (i0 + g) * p.lda + k0;
+    int64_t q0 = 0;
+    for (; q0 + 8 <= kk; q0 += 8) {
+      __m256 r[8];
+      for (int i = 0; i < 8; ++i)
+        r[i] = i < n ? _mm256_loadu_ps(a + i * p.lda + q0) : _mm256_setzero_ps();
+      Transpose8x8(r);
+      for (int i = 0; i < 8; ++i) _mm256_storeu_ps(out + (q0 + i) * width + g, r[i]);
+    }
+    for (; q0 < kk; ++q0)
+      for (int i = 0; i < 8; ++i) out[q0 * width + g + i] = i < n ? a[i * p.lda + q0] : 0.0f;
   }
-  const float* a = p.a + i0 * p.lda + k0;
-  int64_t q0 = 0;
-  for (; q0 + 8 <= kk; q0 += 8) {
-    __m256 r[8];
-    for (int i = 0; i < 8; ++i)
-      r[i] = i < rows ? _mm256_loadu_ps(a + i * p.lda + q0) : _mm256_setzero_ps();
-    Transpose8x8(r);
-    for (int i = 0; i < 8; ++i) _mm256_storeu_ps(out + (q0 + i) * 8, r[i]);
-  }
-  for (; q0 < kk; ++q0)
-    for (int i = 0; i < 8; ++i) out[q0 * 8 + i] = i < rows ? a[i * p.lda + q0] : 0.0f;
 }
 
 // op(B)[k0:k0+kk, n0:n1] as strips of `width` columns, each (kk x width), zero-padded.
@@ -91,7 +97,8 @@ void ChainTile(const Problem& p, int64_t m0, int64_t m1, int64_t n0, int64_t n1)
       RowsTable<V, kVecs, false, false>(Seq()), RowsTable<V, kVecs, true, false>(Seq())};
   // On the stack like Eigen's own packing buffers: 512 KiB.
   alignas(64) float packed[kGemmTileK * kTileLarge];
-  alignas(64) float packed_a[kGemmTileK * 8];
+  constexpr int kPackedA = (kRows + 7) / 8 * 8;  // values per k of a packed row block
+  alignas(64) float packed_a[kGemmTileK * kPackedA];
   // A single row block uses each element of B once: packing would cost more than it saves,
   // unless the columns are ragged.
   const bool pack = p.trans_b == Trans::kYes || m1 - m0 > kRows || (n1 - n0) % kCols != 0;
@@ -106,9 +113,9 @@ void ChainTile(const Problem& p, int64_t m0, int64_t m1, int64_t n0, int64_t n1)
       x.a_step = p.lda;
       bool a_packed = a_by_p;
       if (n1 - n0 > kCols) {  // reused by several strips: contiguous is faster
-        PackA(p, i0, rows, k0, kk, packed_a);
+        PackA(p, i0, rows, k0, kk, kPackedA, packed_a);
         x.a = packed_a;
-        x.a_step = 8;
+        x.a_step = kPackedA;
         a_packed = true;
       }
       x.b = pack ? packed : p.b + k0 * p.ldb + n0;

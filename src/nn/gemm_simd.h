@@ -118,6 +118,7 @@ struct ChainBlock {
 template <class V, int kRows, int kVecs, bool kTransposedC>
 [[gnu::always_inline]] inline void StoreChainBlock(const typename V::Reg (&acc)[kRows][kVecs],
                                                    float* c, int cols, const ChainBlock& x) {
+  static_assert(!kTransposedC || kRows <= 8, "a transposed store writes <= 8 values per row");
   constexpr int L = V::kLanes;
   // a single row of C^T with unit stride is a row of C too
   if (!kTransposedC || (kRows == 1 && x.ldc == 1)) {
@@ -144,8 +145,7 @@ template <class V, int kRows, int kVecs, bool kTransposedC>
       float* dst = c + q * x.ldc;
       *dst = UpdateScalar(out[q], dst, x.update);
     }
-  } else {
-    static_assert(kRows <= 8, "a transposed store writes at most 8 values per row of C");
+  } else if constexpr (kRows <= 8) {
 #pragma GCC unroll 16
     for (int g = 0; g < kVecs * L / 8; ++g) {  // columns 8g..8g+7 of the block
       if (8 * g >= cols) break;
