@@ -5,26 +5,20 @@
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
-#include "common/rng.h"
+#include "common/cpu_info.h"
 #include "nn/affine.h"
 #include "nn/gemm.h"
 #include "nn/mlp.h"
 #include "nn/twin_critic.h"
+#include "nn_bench.h"
 
 namespace apb::nn {
 namespace {
 
-RowMatrix Random(int64_t rows, int64_t cols, uint64_t seed) {
-  Rng rng(seed);
-  RowMatrix m(rows, cols);
-  for (int64_t i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng.Normal());
-  return m;
-}
-
-void SetFlops(benchmark::State& state, double flops_per_iteration) {
-  state.counters["GFLOP/s"] = benchmark::Counter(flops_per_iteration * 1e-9,
-                                                 benchmark::Counter::kIsIterationInvariantRate);
-}
+using bench::MlpPass;
+using bench::Random;
+using bench::RunMlp;
+using bench::SetFlops;
 
 // ---- baseline: large square GEMM, our tiled wrapper and Eigen's own product ----
 void BM_LargeGemmTiled(benchmark::State& state) {
@@ -67,40 +61,17 @@ void BM_Layer256(benchmark::State& state) {
 }
 BENCHMARK(BM_Layer256)->ArgsProduct({{256, 512, 7680}, {1, 2}})->Unit(benchmark::kMicrosecond)->UseRealTime();
 
-// Forward + backward of one Mlp with weight gradients; d_x only if `input_grad`.
-void RunMlp(benchmark::State& state, int tasks, std::vector<int64_t> dims, Activation out,
-            int64_t rows_per_task, bool input_grad) {
-  tbb::global_control ctl(tbb::global_control::max_allowed_parallelism, state.range(1));
-  ParamSet params;
-  Mlp mlp(params, "m", tasks, dims, Activation::kRelu, out, params.AddGroup("g"));
-  params.Allocate();
-  Rng rng(6);
-  for (int k = 0; k < tasks; ++k) mlp.InitFanInUniform(k, rng);
-  const int64_t rows = tasks * rows_per_task;
-  RowMatrix x = Random(rows, dims.front(), 7), dy = Random(rows, dims.back(), 8);
-  RowMatrix dx(rows, dims.front());
-  MatrixView dx_view = View(dx);
-  MlpCache cache = mlp.MakeCache(rows);
-  for (auto _ : state) {
-    params.ZeroGrad();
-    mlp.Forward(View(x), rows_per_task, cache);
-    mlp.Backward(View(x), View(dy), rows_per_task, cache, 1.0f, true,
-                 input_grad ? &dx_view : nullptr);
-    benchmark::DoNotOptimize(params.grads().data());
-  }
-  const double first = 2.0 * rows * dims[0] * dims[1];
-  SetFlops(state, 3 * mlp.ForwardFlops(rows) - (input_grad ? 0.0 : first));
-}
-
 // (a) one critic network (17+6) -> 256 -> 256 -> 1, batch = range(0)
 void BM_Critic(benchmark::State& state) {
-  RunMlp(state, 1, {23, 256, 256, 1}, Activation::kNone, state.range(0), false);
+  RunMlp(state, {1, {23, 256, 256, 1}, Activation::kRelu, Activation::kNone}, state.range(0),
+         MlpPass::kWeightGrads);
 }
 BENCHMARK(BM_Critic)->ArgsProduct({{256, 512}, {1, 2}})->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 // (b) the shared backbone 17 -> 256 -> 256 -> 6 over 30 tasks x range(0) rows, d_x for g
 void BM_Backbone30(benchmark::State& state) {
-  RunMlp(state, 1, {17, 256, 256, 6}, Activation::kNone, 30 * state.range(0), true);
+  RunMlp(state, {1, {17, 256, 256, 6}, Activation::kRelu, Activation::kNone},
+         30 * state.range(0), MlpPass::kAllGrads);
 }
 BENCHMARK(BM_Backbone30)->ArgsProduct({{256}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
@@ -130,4 +101,13 @@ BENCHMARK(BM_TwinCritics30)->ArgsProduct({{256}, {1, 2}})->Unit(benchmark::kMill
 }  // namespace
 }  // namespace apb::nn
 
-BENCHMARK_MAIN();
+// The output's context names the kernel family and the CPU (results depend on both).
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::AddCustomContext("gemm", apb::nn::GemmKernelName());
+  benchmark::AddCustomContext("cpu", apb::CpuModel());
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

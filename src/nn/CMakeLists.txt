@@ -6,9 +6,10 @@ add_library(apb_nn STATIC
   concat.cc
   diag_gaussian.cc
   flat_ops.cc
-  gemm.cc
   gaussian_head.cc
   gaussian_kl.cc
+  gemm.cc
+  gemm_avx2.cc
   gemm_avx512.cc
   grad_clip.cc
   init.cc

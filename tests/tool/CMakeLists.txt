@@ -9,3 +9,7 @@ add_test(NAME tool_reproduce_bookkeeping_test
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/reproduce_bookkeeping_test.py)
 add_test(NAME tool_reproduce_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/reproduce_test.sh $<TARGET_FILE:apb>)
+# `apb --version` names the version, the CPU and the GEMM kernel (results depend on the last two)
+add_test(NAME tool_version_test COMMAND apb --version)
+set_tests_properties(tool_version_test PROPERTIES PASS_REGULAR_EXPRESSION
+  "^apb [0-9.]+\ncpu: [^\n]+\ngemm: (avx512 8x32|avx2 6x16|eigen)\n")
