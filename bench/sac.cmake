@@ -1,0 +1,1 @@
+apb_add_bench(sac_bench SOURCES ${CMAKE_CURRENT_LIST_DIR}/sac_bench.cc LIBS apb_rl)
