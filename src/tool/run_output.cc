@@ -2,10 +2,15 @@
 
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 
+#include "common/cpu_info.h"
 #include "common/error.h"
 #include "common/file_checks.h"
+#include "nn/gemm.h"
 #include "storage/curve_file.h"
 #include "tool/invocation.h"
 #include "tool/progress.h"
@@ -14,8 +19,32 @@ namespace apb::tool {
 namespace {
 
 // The files a run leaves in its directory; a fresh run must not mix with another's.
-const char* const kRunFiles[] = {"command.txt", "config.toml", "curve.csv",       "curve.h5",
-                                 "checkpoint.h5", "policy.h5",  "backbone.h5", "replay_states.h5"};
+const char* const kRunFiles[] = {"command.txt",   "config.toml", "curve.csv",
+                                 "curve.h5",      "machines.txt", "checkpoint.h5",
+                                 "policy.h5",     "backbone.h5",  "replay_states.h5"};
+
+// The machine's part in a run's results: the CPU and the GEMM kernel decide the last bits.
+std::string MachineLine() {
+  return std::string("apb ") + APB_VERSION + "; cpu: " + CpuModel() +
+         "; gemm: " + nn::GemmKernelName();
+}
+
+// Appends one line to DIR/machines.txt for each start or resume: when, at which step, on what.
+// A run that moved between machines thus keeps the record of every stretch.
+void RecordMachine(const std::string& dir, bool resumed, int64_t step) {
+  const std::string path = dir + "/machines.txt";
+  std::ostringstream text;
+  if (resumed && std::filesystem::exists(path)) {
+    RequireRegularFile(path, "--resume " + dir);
+    text << std::ifstream(path).rdbuf();
+  }
+  char when[32];
+  const std::time_t now = std::time(nullptr);
+  std::strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  text << when << (resumed ? " resumed at step " : " started at step ") << step << ": "
+       << MachineLine() << "\n";
+  storage::WriteTextFileAtomically(path, text.str());
+}
 
 std::string ProgressDetail(const rl::RunProgress& p) {
   char detail[160];
@@ -76,7 +105,8 @@ void RunOutput::Write(const rl::TrainingRun& run) const {
   c.attributes = {{"config", toml_},
                   {"command", command_},
                   {"family", run.family()},
-                  {"code_version", APB_VERSION}};
+                  {"code_version", APB_VERSION},
+                  {"machine", MachineLine()}};
   storage::WriteCurveCsv(dir_ + "/curve.csv", c);
   storage::WriteCurveHdf5(dir_ + "/curve.h5", c);
   run.SavePolicy(dir_ + "/" + policy_file_);
@@ -94,6 +124,8 @@ void RunWithOutput(rl::TrainingRun& run, const RunOutput& out, const RunFlags& f
     run.LoadCheckpoint(checkpoint, out.description());
   }
   out.Begin(resumed, flags.overwrite);
+  RecordMachine(out.dir(), resumed, run.step());
+  std::printf("# machine: %s\n", MachineLine().c_str());
   if (resumed) {
     std::printf("# resumed from %s at step %lld\n", checkpoint.c_str(),
                 static_cast<long long>(run.step()));

@@ -60,6 +60,10 @@ start_and_kill "$work/a"
 "$apb" "$cmd" --resume "$work/a" > "$work/a.resumed.log" 2>&1 || {
   cat "$work/a.resumed.log"; fail "resume of $work/a failed"; }
 same_as_full "$work/a"
+# machines.txt keeps one line per stretch of the run: where it started and where it resumed
+[[ $(grep -c "started at step 0: apb .*; cpu: .*; gemm: " "$work/a/machines.txt") == 1 &&
+   $(grep -c " resumed at step [1-9][0-9]*: apb " "$work/a/machines.txt") == 1 ]] ||
+  { cat "$work/a/machines.txt"; fail "machines.txt does not record the start and the resume"; }
 
 start_and_kill "$work/b"
 "$apb" "${args[@]}" --threads 1 --resume "$work/b" > "$work/b.resumed.log" 2>&1 || {
