@@ -57,6 +57,9 @@ void Run(const Td3Flags& f, CLI::App* cmd) {
   }
   if (!f.dump.empty() && std::filesystem::is_directory(f.dump))
     throw Error("--dump " + f.dump + ": is a directory; give a file name");
+  if (const auto parent = std::filesystem::path(f.dump).parent_path();
+      !f.dump.empty() && !parent.empty() && !std::filesystem::is_directory(parent))
+    throw Error("--dump " + f.dump + ": no directory " + parent.string() + " to write it in");
 
   const std::unique_ptr<rl::OffPolicyLoop> loop = rl::MakeTd3Loop(config);  // validates first
   const RunOutput out = RunOutput::For(RunDirectory(f.out, f.run), "td3", config);

@@ -52,6 +52,11 @@ echo "files_test: special input files refused"
 expect_refusal "--lr must be finite" "$apb" bc --demos "$work/demos.h5" --mode full --lr nan --out "$work/bc"
 expect_refusal "--batch must be in" "$apb" bc --demos "$work/demos.h5" --mode full --batch 2000000000 --out "$work/bc"
 expect_refusal "--envs must be in" "$apb" collect --policy "$work/run/policy.h5" --envs 100000 --out "$work/x.h5"
+# defect 12: a --dump that cannot be written is refused before the run starts
+expect_refusal "is a directory; give a file name" "$apb" "${run[@]}" --dump "$work" --out "$work/d1"
+expect_refusal "no directory $work/none to write it in" "$apb" "${run[@]}" --dump "$work/none/d.h5" \
+  --out "$work/d2"
+[[ ! -e "$work/d1/curve.csv" && ! -e "$work/d2/curve.csv" ]] || fail "a refused --dump ran anyway"
 expect_refusal "--dataset-id 'a/b-v0'" "$apb" export --in "$work/demos.h5" --dataset-id a/b-v0 --out "$work/m"
 /usr/bin/python3 - "$work/demos.h5" "$work/wide.h5" <<'PY'
 import shutil, sys
