@@ -67,8 +67,8 @@ def main():
         steps, returns = load(run_dir)
         mean, std = returns.mean(axis=1), returns.std(axis=1)
         label = label or run_dir
-        ax.plot(steps, mean, label=f"{label} ({returns.shape[1]} {args.learners})")
-        ax.fill_between(steps, mean - std, mean + std, alpha=0.25)
+        line, = ax.plot(steps, mean, label=f"{label} ({returns.shape[1]} {args.learners})")
+        ax.fill_between(steps, mean - std, mean + std, alpha=0.25, color=line.get_color())
         print(f"# {label}: mean +- std over {returns.shape[1]} {args.learners}")
         for s, m, d in zip(steps, mean, std):
             print(f"{s:>9d} {m:10.1f} {d:8.1f}")
@@ -76,7 +76,7 @@ def main():
     ax.set_ylabel("evaluation return")
     ax.set_title(args.title)
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize="small")
     fig.tight_layout()
     fig.savefig(args.out, dpi=120)
     print(f"wrote {args.out}")
