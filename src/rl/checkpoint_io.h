@@ -1,11 +1,13 @@
 // Whole vectors in and out of a checkpoint file: the pieces each component's Save and Load
-// write their state with (dataset shape checked on read).
+// write their state with (dataset shape checked on read); and the parts every loop's
+// checkpoint shares: its header attributes and its evaluation curve.
 #pragma once
 
 #include <span>
 #include <string>
 #include <vector>
 
+#include "rl/training_run.h"
 #include "storage/hdf5.h"
 
 namespace apb::rl {
@@ -26,6 +28,45 @@ std::vector<T> ReadVector(const h5::File& f, const std::string& name, const h5::
   std::vector<T> v(count);
   f.Read<T>(name, shape, std::span<T>(v));
   return v;
+}
+
+// The root attributes of a loop's checkpoint: format, format_version, run, identity, code_version.
+inline void WriteRunHeader(h5::File& f, const std::string& format, int64_t format_version,
+                           const RunDescription& run) {
+  f.WriteAttribute("/", "format", format);
+  f.WriteAttribute("/", "format_version", format_version);
+  f.WriteAttribute("/", "run", run.description);
+  f.WriteAttribute("/", "identity", run.identity);
+  f.WriteAttribute("/", "code_version", std::string(APB_VERSION));
+}
+
+// An evaluation curve as GROUP/curve_steps (m) and GROUP/curve_returns (m x learners).
+inline void WriteCurve(h5::File& f, const std::string& group, const std::vector<EvalPoint>& curve,
+                       hsize_t learners) {
+  std::vector<int64_t> steps;
+  std::vector<double> returns;
+  for (const EvalPoint& p : curve) {
+    steps.push_back(p.step);
+    returns.insert(returns.end(), p.returns.begin(), p.returns.end());
+  }
+  WriteVector(f, group + "/curve_steps", steps);
+  WriteVector(f, group + "/curve_returns", returns, {curve.size(), learners});
+}
+
+inline std::vector<EvalPoint> ReadCurve(const h5::File& f, const std::string& group,
+                                        hsize_t learners) {
+  const std::string steps_name = group + "/curve_steps";
+  const h5::Shape shape = f.DatasetShape(steps_name);
+  if (shape.size() != 1) f.Fail(steps_name, "not a vector");
+  const hsize_t m = shape[0];
+  const auto steps = ReadVector<int64_t>(f, steps_name, {m});
+  const auto returns = ReadVector<double>(f, group + "/curve_returns", {m, learners});
+  std::vector<EvalPoint> curve(m);
+  for (hsize_t i = 0; i < m; ++i) {
+    curve[i].step = steps[i];
+    curve[i].returns.assign(returns.begin() + i * learners, returns.begin() + (i + 1) * learners);
+  }
+  return curve;
 }
 
 }  // namespace apb::rl

@@ -45,11 +45,7 @@ std::string FirstDifference(const std::string& a, const std::string& b) {
 void OffPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
   WriteAtomically(path, [&](const std::string& tmp) {
     h5::File f = h5::File::Create(tmp);
-    f.WriteAttribute("/", "format", std::string(kFormat));
-    f.WriteAttribute("/", "format_version", kFormatVersion);
-    f.WriteAttribute("/", "run", run.description);
-    f.WriteAttribute("/", "identity", run.identity);
-    f.WriteAttribute("/", "code_version", std::string(APB_VERSION));
+    WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
     WriteVector(f, "loop/step", std::vector<int64_t>{step_});
     WriteVector(f, "loop/updates", std::vector<int64_t>{updates_});
     WriteVector(f, "loop/last_loss", std::vector<double>{last_loss_});
@@ -57,14 +53,7 @@ void OffPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription
     WriteVector(f, "loop/block_start", block_start_);
     const hsize_t n = episodes_.size();
     WriteVector(f, "loop/explore_rng", PackStates(explore_rng_), {n, 4});
-    std::vector<int64_t> curve_steps;
-    std::vector<double> curve_returns;
-    for (const EvalPoint& p : curve_) {
-      curve_steps.push_back(p.step);
-      curve_returns.insert(curve_returns.end(), p.returns.begin(), p.returns.end());
-    }
-    WriteVector(f, "loop/curve_steps", curve_steps);
-    WriteVector(f, "loop/curve_returns", curve_returns, {curve_.size(), n});
+    WriteCurve(f, "loop", curve_, n);
     WriteSimState(f, "sim", sim_->SaveState());
     evaluator_->Save(f, "eval");
     replay_->Save(f, "replay");
@@ -102,16 +91,7 @@ void OffPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription
   auto episodes = ReadVector<int64_t>(f, "loop/episodes", {n});
   auto block_start = ReadVector<int64_t>(f, "loop/block_start", {n});
   const auto explore = ReadVector<uint64_t>(f, "loop/explore_rng", {n, 4});
-  const h5::Shape curve_shape = f.DatasetShape("loop/curve_steps");
-  if (curve_shape.size() != 1) f.Fail("loop/curve_steps", "not a vector");
-  const hsize_t m = curve_shape[0];
-  const auto curve_steps = ReadVector<int64_t>(f, "loop/curve_steps", {m});
-  const auto curve_returns = ReadVector<double>(f, "loop/curve_returns", {m, n});
-  std::vector<EvalPoint> curve(m);
-  for (hsize_t i = 0; i < m; ++i) {
-    curve[i].step = curve_steps[i];
-    curve[i].returns.assign(curve_returns.begin() + i * n, curve_returns.begin() + (i + 1) * n);
-  }
+  std::vector<EvalPoint> curve = ReadCurve(f, "loop", n);
   const sim::BatchSimState train_sim = ReadSimState(f, "sim", *sim_);
 
   // then the components, each all-or-nothing for itself

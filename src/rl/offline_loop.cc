@@ -110,21 +110,10 @@ std::string OfflineLoop::TimingSummary() const {
 void OfflineLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
   WriteAtomically(path, [&](const std::string& tmp) {
     h5::File f = h5::File::Create(tmp);
-    f.WriteAttribute("/", "format", std::string(kFormat));
-    f.WriteAttribute("/", "format_version", kFormatVersion);
-    f.WriteAttribute("/", "run", run.description);
-    f.WriteAttribute("/", "identity", run.identity);
-    f.WriteAttribute("/", "code_version", std::string(APB_VERSION));
+    WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
     WriteVector(f, "loop/updates", std::vector<int64_t>{updates_});
     WriteVector(f, "loop/losses", losses_);
-    std::vector<int64_t> curve_steps;
-    std::vector<double> curve_returns;
-    for (const EvalPoint& p : curve_) {
-      curve_steps.push_back(p.step);
-      curve_returns.insert(curve_returns.end(), p.returns.begin(), p.returns.end());
-    }
-    WriteVector(f, "loop/curve_steps", curve_steps);
-    WriteVector(f, "loop/curve_returns", curve_returns, {curve_.size(), config_.params.size()});
+    WriteCurve(f, "loop", curve_, config_.params.size());
     evaluator_->Save(f, "eval");
     learner_->Save(f, "learner");
     f.Close();
@@ -147,16 +136,7 @@ void OfflineLoop::LoadCheckpoint(const std::string& path, const RunDescription& 
   }
   auto losses = ReadVector<double>(f, "loop/losses", {static_cast<hsize_t>(updates)});
   const hsize_t k = config_.params.size();
-  const h5::Shape curve_shape = f.DatasetShape("loop/curve_steps");
-  if (curve_shape.size() != 1) f.Fail("loop/curve_steps", "not a vector");
-  const hsize_t m = curve_shape[0];
-  const auto curve_steps = ReadVector<int64_t>(f, "loop/curve_steps", {m});
-  const auto curve_returns = ReadVector<double>(f, "loop/curve_returns", {m, k});
-  std::vector<EvalPoint> curve(m);
-  for (hsize_t i = 0; i < m; ++i) {
-    curve[i].step = curve_steps[i];
-    curve[i].returns.assign(curve_returns.begin() + i * k, curve_returns.begin() + (i + 1) * k);
-  }
+  std::vector<EvalPoint> curve = ReadCurve(f, "loop", k);
   learner_->Load(f, "learner");
   evaluator_->Load(f, "eval");
   updates_ = updates;

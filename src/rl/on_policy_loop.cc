@@ -185,25 +185,14 @@ std::string OnPolicyLoop::TimingSummary() const {
 void OnPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
   WriteAtomically(path, [&](const std::string& tmp) {
     h5::File f = h5::File::Create(tmp);
-    f.WriteAttribute("/", "format", std::string(kFormat));
-    f.WriteAttribute("/", "format_version", kFormatVersion);
-    f.WriteAttribute("/", "run", run.description);
-    f.WriteAttribute("/", "identity", run.identity);
-    f.WriteAttribute("/", "code_version", std::string(APB_VERSION));
+    WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
     WriteVector(f, "loop/step", std::vector<int64_t>{step_});
     WriteVector(f, "loop/iterations", std::vector<int64_t>{iterations_});
     WriteVector(f, "loop/last_loss", std::vector<double>{last_loss_});
     WriteVector(f, "loop/task_params", task_params_);
     WriteVector(f, "loop/task_rng", PackStates(std::span<const Rng>(&task_rng_, 1)));
     WriteVector(f, "loop/action_rng", PackStates(action_rng_), {action_rng_.size(), 4});
-    std::vector<int64_t> curve_steps;
-    std::vector<double> curve_returns;
-    for (const EvalPoint& p : curve_) {
-      curve_steps.push_back(p.step);
-      curve_returns.insert(curve_returns.end(), p.returns.begin(), p.returns.end());
-    }
-    WriteVector(f, "loop/curve_steps", curve_steps);
-    WriteVector(f, "loop/curve_returns", curve_returns, {curve_.size(), task_params_.size()});
+    WriteCurve(f, "loop", curve_, task_params_.size());
     WriteSimState(f, "sim", sim_->SaveState());
     evaluator_->Save(f, "eval");
     learner_->Save(f, "learner");
@@ -232,16 +221,7 @@ void OnPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription&
   auto task_params = ReadVector<double>(f, "loop/task_params", {k});
   const auto task_rng = ReadVector<uint64_t>(f, "loop/task_rng", {4});
   const auto action_rng = ReadVector<uint64_t>(f, "loop/action_rng", {n, 4});
-  const h5::Shape curve_shape = f.DatasetShape("loop/curve_steps");
-  if (curve_shape.size() != 1) f.Fail("loop/curve_steps", "not a vector");
-  const hsize_t m = curve_shape[0];
-  const auto curve_steps = ReadVector<int64_t>(f, "loop/curve_steps", {m});
-  const auto curve_returns = ReadVector<double>(f, "loop/curve_returns", {m, k});
-  std::vector<EvalPoint> curve(m);
-  for (hsize_t i = 0; i < m; ++i) {
-    curve[i].step = curve_steps[i];
-    curve[i].returns.assign(curve_returns.begin() + i * k, curve_returns.begin() + (i + 1) * k);
-  }
+  std::vector<EvalPoint> curve = ReadCurve(f, "loop", k);
   const sim::BatchSimState sim_state = ReadSimState(f, "sim", *sim_);
   learner_->Load(f, "learner");
   evaluator_->Load(f, "eval");
