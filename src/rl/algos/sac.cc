@@ -1,11 +1,12 @@
 #include "rl/algos/sac.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 
 #include "common/error.h"
+#include "common/lap_timer.h"
+#include "rl/algos/network_dims.h"
 #include "rl/checkpoint_io.h"
 #include "rl/policy_file.h"
 #include "storage/param_checkpoint.h"
@@ -18,25 +19,13 @@ Rng LearnerStream(uint64_t seed, Stream purpose, int learner) {
   return Rng(seed, 0x5ac0'0000'0000ULL + (static_cast<uint64_t>(purpose) << 24) + learner);
 }
 
-std::vector<int64_t> Dims(int64_t in, const std::vector<int64_t>& hidden, int64_t out) {
-  std::vector<int64_t> d = {in};
-  d.insert(d.end(), hidden.begin(), hidden.end());
-  d.push_back(out);
-  return d;
-}
-
-nn::AdamConfig Lr(float lr) {
-  nn::AdamConfig c;
-  c.learning_rate = lr;
-  return c;
-}
 
 }  // namespace
 
 // ---- the networks ----
 
 SacNetworks::SacNetworks(const SacConfig& c, const LearnerDims& d)
-    : actor(actor_params, "actor", d.num_learners, Dims(d.obs_dim, c.hidden, 2 * d.act_dim),
+    : actor(actor_params, "actor", d.num_learners, MlpDims(d.obs_dim, c.hidden, 2 * d.act_dim),
             nn::Activation::kRelu, nn::Activation::kNone, actor_params.AddGroup("actor")),
       critic({d.num_learners, d.obs_dim, d.act_dim, c.hidden}),
       critic_target({d.num_learners, d.obs_dim, d.act_dim, c.hidden}) {
@@ -44,7 +33,7 @@ SacNetworks::SacNetworks(const SacConfig& c, const LearnerDims& d)
   if (c.value_network) {
     for (auto* p : {&value_params, &value_target_params}) {
       auto mlp = std::make_unique<nn::Mlp>(*p, "value", d.num_learners,
-                                           Dims(d.obs_dim, c.hidden, 1), nn::Activation::kRelu,
+                                           MlpDims(d.obs_dim, c.hidden, 1), nn::Activation::kRelu,
                                            nn::Activation::kNone, p->AddGroup("value"));
       p->Allocate();
       (p == &value_params ? value : value_target) = std::move(mlp);
@@ -62,10 +51,10 @@ SacNetworks::SacNetworks(const SacConfig& c, const LearnerDims& d)
   }
   nn::CopyParams(critic.params(), critic_target.params());
   if (value) nn::CopyParams(value_params, value_target_params);
-  actor_adam = std::make_unique<nn::Adam>(actor_params, Lr(c.actor_lr));
-  critic_adam = std::make_unique<nn::Adam>(critic.params(), Lr(c.critic_lr));
-  if (value) value_adam = std::make_unique<nn::Adam>(value_params, Lr(c.critic_lr));
-  alpha_adam = std::make_unique<nn::Adam>(alpha_params, Lr(c.alpha_lr));
+  actor_adam = std::make_unique<nn::Adam>(actor_params, AdamWithLr(c.actor_lr));
+  critic_adam = std::make_unique<nn::Adam>(critic.params(), AdamWithLr(c.critic_lr));
+  if (value) value_adam = std::make_unique<nn::Adam>(value_params, AdamWithLr(c.critic_lr));
+  alpha_adam = std::make_unique<nn::Adam>(alpha_params, AdamWithLr(c.alpha_lr));
 }
 
 SacLearner::SacLearner(const SacConfig& config, const LearnerDims& dims)
@@ -142,27 +131,22 @@ void SacLearner::Act(nn::ConstMatrixView obs, int64_t rows_per_learner, ActionMo
 // ---- the update ----
 
 double SacLearner::Update(const MultiTaskReplay& replay) {
-  using Clock = std::chrono::steady_clock;
-  auto lap = [last = Clock::now()](double* total) mutable {
-    const auto now = Clock::now();
-    *total += std::chrono::duration<double>(now - last).count();
-    last = now;
-  };
+  LapTimer timer;
   replay.SampleStacked(sample_rng_, &batch_);
-  lap(&timing_.sample);
+  timer.Lap(&timing_.sample);
   ++num_updates_;
   const double critic_loss = CriticStep(batch_);
-  lap(&timing_.critic);
+  timer.Lap(&timing_.critic);
   ActorAndValueStep(batch_);
-  lap(&timing_.actor);
+  timer.Lap(&timing_.actor);
   if (config_.learn_alpha) AlphaStep(batch_);
-  lap(&timing_.alpha);
+  timer.Lap(&timing_.alpha);
   if (nets_->value) {
     nn::PolyakUpdate(nets_->value_params, config_.tau, nets_->value_target_params);
   } else {
     nn::PolyakUpdate(nets_->critic.params(), config_.tau, nets_->critic_target.params());
   }
-  lap(&timing_.polyak);
+  timer.Lap(&timing_.polyak);
   return critic_loss;
 }
 

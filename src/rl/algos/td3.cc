@@ -1,12 +1,12 @@
 #include "rl/algos/td3.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 
 #include <oneapi/tbb/parallel_for.h>
 
 #include "common/error.h"
+#include "common/lap_timer.h"
 #include "rl/adapter_reset.h"
 
 namespace apb::rl {
@@ -106,29 +106,24 @@ void Td3::Act(nn::ConstMatrixView obs, int64_t rows_per_task, nn::MatrixView act
 }
 
 Td3UpdateStats Td3::Update(const MultiTaskReplay& replay) {
-  using Clock = std::chrono::steady_clock;
-  auto lap = [last = Clock::now()](double* total) mutable {
-    const auto now = Clock::now();
-    *total += std::chrono::duration<double>(now - last).count();
-    last = now;
-  };
+  LapTimer timer;
   replay.SampleStacked(sample_rng_, &batch_);
-  lap(&timing_.sample);
+  timer.Lap(&timing_.sample);
   ++num_updates_;
   Td3UpdateStats stats;
   // ---- critic update ----
   ComputeTargets(batch_);
-  lap(&timing_.targets);
+  timer.Lap(&timing_.targets);
   stats.critic_loss = CriticStep(batch_, &stats.mean_q);
-  lap(&timing_.critic);
+  timer.Lap(&timing_.critic);
   // ---- delayed actor and target update ----
   if (num_updates_ % config_.policy_delay == 0) {
     stats.actor_loss = ActorStep(batch_);
     stats.actor_updated = true;
-    lap(&timing_.actor);
+    timer.Lap(&timing_.actor);
     nn::PolyakUpdate(actor_->params(), config_.tau, actor_target_->params());
     nn::PolyakUpdate(critic_->params(), config_.tau, critic_target_->params());
-    lap(&timing_.polyak);
+    timer.Lap(&timing_.polyak);
   }
   return stats;
 }

@@ -6,6 +6,7 @@
 
 #include "common/error.h"
 #include "nn/diag_gaussian.h"
+#include "rl/algos/network_dims.h"
 #include "rl/checkpoint_io.h"
 #include "rl/policy_file.h"
 #include "rl/returns.h"
@@ -18,18 +19,6 @@ using Clock = std::chrono::steady_clock;
 
 constexpr uint64_t kInitStream = 0x0b9a'0000;
 
-std::vector<int64_t> Dims(int64_t in, const std::vector<int64_t>& hidden, int64_t out) {
-  std::vector<int64_t> d = {in};
-  d.insert(d.end(), hidden.begin(), hidden.end());
-  d.push_back(out);
-  return d;
-}
-
-nn::AdamConfig Lr(float lr) {
-  nn::AdamConfig c;
-  c.learning_rate = lr;
-  return c;
-}
 
 // Grows m to at least (rows x cols); the rows beyond `rows` are left as they are.
 void Reserve(nn::RowMatrix& m, int64_t rows, int64_t cols) {
@@ -45,12 +34,12 @@ VpgLearner::VpgLearner(const VpgConfig& config, const LearnerDims& dims, int env
       config_.activation == "relu" ? nn::Activation::kRelu : nn::Activation::kTanh;
   const int k = dims_.num_learners;
   mean_ = std::make_unique<nn::Mlp>(policy_params_, "mean", k,
-                                    Dims(dims_.obs_dim, config_.hidden, dims_.act_dim), act,
+                                    MlpDims(dims_.obs_dim, config_.hidden, dims_.act_dim), act,
                                     nn::Activation::kNone, policy_params_.AddGroup("mean"));
   log_std_ = std::make_unique<nn::LogStdParam>(policy_params_, "log_std", k, dims_.act_dim);
   policy_params_.Allocate();
   value_ = std::make_unique<nn::Mlp>(value_params_, "value", k,
-                                     Dims(dims_.obs_dim, config_.hidden, 1), act,
+                                     MlpDims(dims_.obs_dim, config_.hidden, 1), act,
                                      nn::Activation::kNone, value_params_.AddGroup("value"));
   value_params_.Allocate();
   for (int l = 0; l < k; ++l) {
@@ -59,8 +48,8 @@ VpgLearner::VpgLearner(const VpgConfig& config, const LearnerDims& dims, int env
     value_->InitFanInUniform(l, init);
   }
   log_std_->Init(static_cast<float>(config_.init_std));
-  policy_adam_ = std::make_unique<nn::Adam>(policy_params_, Lr(config_.policy_lr));
-  value_adam_ = std::make_unique<nn::Adam>(value_params_, Lr(config_.value_lr));
+  policy_adam_ = std::make_unique<nn::Adam>(policy_params_, AdamWithLr(config_.policy_lr));
+  value_adam_ = std::make_unique<nn::Adam>(value_params_, AdamWithLr(config_.value_lr));
   const int64_t n = static_cast<int64_t>(k) * envs_per_learner_;
   act_cache_ = mean_->MakeCache(n);
   eps_.setZero(n, dims_.act_dim);
