@@ -177,8 +177,10 @@ def fig4_section(datas, figures_dir, seeds):
                     "bootstrap CI | |", "|---|---|---|---|---|"] + rows
         out += ["", claim(d, verdicts, seeds), "", records_line(d), ""]
         bf, bs = d.better("apb"), d.better("scratch")
-        best.append((title(d.exp), [(f"APB, {bf}", "apb", bf, d.curves[("apb", bf)])] * bool(bf) +
-                     [(f"TD3, {bs}", "scratch", bs, d.curves[("scratch", bs)])] * bool(bs)))
+        # a method with no finished unit yet has no better protocol (None) and no line
+        best.append((title(d.exp), [(f"{label}, {p}", m, p, d.curves[(m, p)])
+                                    for label, m, p in (("APB", "apb", bf), ("TD3", "scratch", bs))
+                                    if p]))
         both.append((title(d.exp), [(f"{METHODS[m][0]}, {p}", m, p, d.curves[(m, p)])
                                     for m in ("apb", "scratch") for p in PROTOCOLS
                                     if d.curves[(m, p)]]))
