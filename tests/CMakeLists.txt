@@ -8,7 +8,7 @@ function(apb_add_test name)
     PROPERTIES TIMEOUT 300)
 endfunction()
 
-foreach(dir common sim nn rl theory storage tool)
+foreach(dir common dist sim nn rl theory storage tool)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
     add_subdirectory(${dir})
   endif()

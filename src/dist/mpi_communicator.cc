@@ -1,0 +1,121 @@
+// The MPI communicator (built when CMake finds MPI: APB_WITH_MPI). Only the main thread of
+// each rank calls MPI (oneTBB's workers never do), hence MPI_THREAD_FUNNELED.
+#include <mpi.h>
+
+#include <cstdio>
+
+#include "common/error.h"
+#include "dist/communicator.h"
+
+namespace apb::dist {
+namespace {
+
+class MpiCommunicator : public Communicator {
+ public:
+  MpiCommunicator(int* argc, char*** argv) {
+    int provided = 0;
+    MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+    MPI_Comm_size(MPI_COMM_WORLD, &size_);
+  }
+  ~MpiCommunicator() override { MPI_Finalize(); }
+
+  int rank() const override { return rank_; }
+  int size() const override { return size_; }
+
+  void TreeSumAll(std::span<const float> local, int64_t part_size, int64_t n_parts,
+                  std::span<float> out) override {
+    if (n_parts < size_)
+      throw Error("tree sum: " + std::to_string(size_) + " ranks for " +
+                  std::to_string(n_parts) + " tasks; run at most one rank per task");
+    block_ = BlockOf(n_parts);
+    if (static_cast<int64_t>(local.size()) != block_.size() * part_size)
+      throw Error("tree sum: rank " + std::to_string(rank_) + " holds " +
+                  std::to_string(local.size()) + " values for " +
+                  std::to_string(block_.size()) + " parts of " + std::to_string(part_size));
+    APB_CHECK(static_cast<int64_t>(out.size()) == part_size);
+    local_ = local;
+    part_size_ = part_size;
+    n_parts_ = n_parts;
+    int depth = 0;
+    for (int64_t n = n_parts; n > 1; n -= n / 2) ++depth;
+    levels_.resize(static_cast<size_t>(depth + 1) * part_size);
+    const bool held = SumNode(0, n_parts, out.data(), 0);
+    APB_CHECK(held == (rank_ == 0));
+    MPI_Bcast(out.data(), static_cast<int>(part_size), MPI_FLOAT, 0, MPI_COMM_WORLD);
+  }
+
+  std::vector<double> GatherToRoot(std::span<const double> local) override {
+    const int n = static_cast<int>(local.size());
+    std::vector<int> counts(rank_ == 0 ? size_ : 0), offsets(counts.size());
+    MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+    int total = 0;
+    for (size_t r = 0; r < counts.size(); ++r) {
+      offsets[r] = total;
+      total += counts[r];
+    }
+    std::vector<double> all(total);
+    MPI_Gatherv(local.data(), n, MPI_DOUBLE, all.data(), counts.data(), offsets.data(),
+                MPI_DOUBLE, 0, MPI_COMM_WORLD);
+    return all;
+  }
+
+  void Broadcast(std::span<std::byte> data) override {
+    MPI_Bcast(data.data(), static_cast<int>(data.size()), MPI_BYTE, 0, MPI_COMM_WORLD);
+  }
+  void Barrier() override { MPI_Barrier(MPI_COMM_WORLD); }
+
+  [[noreturn]] void ReportFatal(const std::string& message) override {
+    std::fprintf(stderr, "rank %d of %d: %s\n", rank_, size_, message.c_str());
+    std::fflush(stderr);
+    MPI_Abort(MPI_COMM_WORLD, 1);
+    std::abort();  // MPI_Abort does not return
+  }
+
+ private:
+  // Node [lo, hi) of the tree, computed where this rank takes part; returns whether this rank
+  // holds its value (in out): the owner of item lo does. The right child's holder (the owner
+  // of mid) sends it to the left child's. Every rank walks the nodes in the same depth-first
+  // order and the two holders of a node own disjoint blocks, so the blocking sends and
+  // receives always meet.
+  bool SumNode(int64_t lo, int64_t hi, float* out, int level) {
+    if (hi <= block_.lo || lo >= block_.hi) return false;
+    if (lo >= block_.lo && hi <= block_.hi) {
+      TreeSumRange(local_, block_.lo, part_size_, lo, hi, {out, size_t(part_size_)}, scratch_);
+      return true;
+    }
+    const int64_t mid = TreeMid(lo, hi);
+    float* right = levels_.data() + static_cast<size_t>(level) * part_size_;
+    const bool have_left = SumNode(lo, mid, out, level + 1);
+    const bool have_right = SumNode(mid, hi, right, level + 1);
+    const int left_holder = RankOfItem(lo, size_, n_parts_);
+    const int right_holder = RankOfItem(mid, size_, n_parts_);
+    if (right_holder == rank_ && left_holder != rank_) {
+      APB_CHECK(have_right);
+      MPI_Send(right, static_cast<int>(part_size_), MPI_FLOAT, left_holder, kTag, MPI_COMM_WORLD);
+    }
+    if (left_holder != rank_) return false;
+    APB_CHECK(have_left);
+    if (right_holder != rank_)
+      MPI_Recv(right, static_cast<int>(part_size_), MPI_FLOAT, right_holder, kTag,
+               MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+    for (int64_t i = 0; i < part_size_; ++i) out[i] += right[i];
+    return true;
+  }
+
+  static constexpr int kTag = 17;
+  int rank_ = 0, size_ = 1;
+  Block block_;
+  std::span<const float> local_;
+  int64_t part_size_ = 0, n_parts_ = 0;
+  std::vector<float> levels_, scratch_;  // one part per tree level; TreeSumRange's
+};
+
+}  // namespace
+
+std::unique_ptr<Communicator> MakeWorldCommunicator(int* argc, char*** argv) {
+  if (!LaunchedByMpirun()) return MakeLocalCommunicator();
+  return std::make_unique<MpiCommunicator>(argc, argv);
+}
+
+}  // namespace apb::dist
