@@ -32,6 +32,7 @@ class Communicator {
                           std::span<float> out) = 0;
   // Every rank's values concatenated in rank order, on rank 0 (empty on the others).
   virtual std::vector<double> GatherToRoot(std::span<const double> local) = 0;
+  virtual std::vector<float> GatherToRoot(std::span<const float> local) = 0;
   // Rank 0's bytes to every rank; data has the same size everywhere.
   virtual void Broadcast(std::span<std::byte> data) = 0;
   virtual void Barrier() = 0;

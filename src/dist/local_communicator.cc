@@ -22,6 +22,9 @@ class LocalCommunicator : public Communicator {
   std::vector<double> GatherToRoot(std::span<const double> local) override {
     return {local.begin(), local.end()};
   }
+  std::vector<float> GatherToRoot(std::span<const float> local) override {
+    return {local.begin(), local.end()};
+  }
   void Broadcast(std::span<std::byte>) override {}
   void Barrier() override {}
   [[noreturn]] void ReportFatal(const std::string& message) override {

@@ -46,18 +46,10 @@ class MpiCommunicator : public Communicator {
   }
 
   std::vector<double> GatherToRoot(std::span<const double> local) override {
-    const int n = static_cast<int>(local.size());
-    std::vector<int> counts(rank_ == 0 ? size_ : 0), offsets(counts.size());
-    MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
-    int total = 0;
-    for (size_t r = 0; r < counts.size(); ++r) {
-      offsets[r] = total;
-      total += counts[r];
-    }
-    std::vector<double> all(total);
-    MPI_Gatherv(local.data(), n, MPI_DOUBLE, all.data(), counts.data(), offsets.data(),
-                MPI_DOUBLE, 0, MPI_COMM_WORLD);
-    return all;
+    return Gather(local, MPI_DOUBLE);
+  }
+  std::vector<float> GatherToRoot(std::span<const float> local) override {
+    return Gather(local, MPI_FLOAT);
   }
 
   void Broadcast(std::span<std::byte> data) override {
@@ -73,6 +65,22 @@ class MpiCommunicator : public Communicator {
   }
 
  private:
+  template <class T>
+  std::vector<T> Gather(std::span<const T> local, MPI_Datatype type) {
+    const int n = static_cast<int>(local.size());
+    std::vector<int> counts(rank_ == 0 ? size_ : 0), offsets(counts.size());
+    MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+    int total = 0;
+    for (size_t r = 0; r < counts.size(); ++r) {
+      offsets[r] = total;
+      total += counts[r];
+    }
+    std::vector<T> all(total);
+    MPI_Gatherv(local.data(), n, type, all.data(), counts.data(), offsets.data(), type, 0,
+                MPI_COMM_WORLD);
+    return all;
+  }
+
   // Node [lo, hi) of the tree, computed where this rank takes part; returns whether this rank
   // holds its value (in out): the owner of item lo does. The right child's holder (the owner
   // of mid) sends it to the left child's. Every rank walks the nodes in the same depth-first

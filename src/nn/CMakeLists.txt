@@ -22,5 +22,5 @@ add_library(apb_nn STATIC
   tanh_gaussian.cc
   twin_critic.cc
 )
-target_link_libraries(apb_nn PUBLIC apb_common Eigen3::Eigen TBB::tbb)
+target_link_libraries(apb_nn PUBLIC apb_common apb_dist Eigen3::Eigen TBB::tbb)
 target_compile_options(apb_nn PRIVATE -Wno-maybe-uninitialized)  # false positives in GCC 12 AVX-512 intrinsics under Eigen

@@ -1,5 +1,11 @@
 #include "nn/apb_policy.h"
 
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+
+#include "dist/tree_sum.h"
+
 namespace apb::nn {
 namespace {
 
@@ -89,9 +95,40 @@ void ApbPolicy::Backward(ConstMatrixView obs, ConstMatrixView d_action, int64_t 
   h_.Backward(f_.Output(cache.f, rows), d_pre, rows_per_task, 1.0f, true, &d_f);
   // g needs the gradient at its output only if it trains or d_obs is wanted
   const bool need_d_g = adapters || d_obs != nullptr;
-  f_.Backward(TopRows(cache.g_out, rows), d_f, config_.shared_backbone ? rows : rows_per_task,
-              cache.f, backbone_grad_scale, true, need_d_g ? &d_g : nullptr);
+  if (config_.shared_backbone && config_.num_tasks > 1 && !params_.frozen(backbone_group_)) {
+    BackboneBackwardByTask(d_f, rows_per_task, backbone_grad_scale, cache,
+                           need_d_g ? &d_g : nullptr);
+  } else {
+    f_.Backward(TopRows(cache.g_out, rows), d_f, config_.shared_backbone ? rows : rows_per_task,
+                cache.f, backbone_grad_scale, true, need_d_g ? &d_g : nullptr);
+  }
   if (need_d_g) g_.Backward(obs, d_g, rows_per_task, 1.0f, true, d_obs);
+}
+
+// Each task's rows through f on one thread, its weight gradient into its own part; then the
+// parts are reduced over the tree and added to the backbone's gradient.
+void ApbPolicy::BackboneBackwardByTask(ConstMatrixView d_f, int64_t rows_per_task, float scale,
+                                       ApbPolicyCache& cache, MatrixView* d_g) {
+  const int n = config_.num_tasks;
+  const std::span<float> grad = params_.grads(backbone_group_);
+  const size_t begin = grad.data() - params_.grads().data(), len = grad.size();
+  APB_CHECK(begin + len == static_cast<size_t>(params_.size()));
+  task_grads_.resize(begin + n * len);
+  summed_grad_.resize(len);
+  std::fill(task_grads_.begin() + begin, task_grads_.end(), 0.0f);
+  const ConstMatrixView g_out = TopRows(cache.g_out, n * rows_per_task);
+  tbb::parallel_for(0, n, [&](int k) {
+    std::span<float> grads(task_grads_.data() + k * len, params_.size());
+    f_.BackwardRows(params_.values(), grads, 0, g_out, d_f, k * rows_per_task, rows_per_task,
+                    cache.f, scale, true, d_g, Exec::kSerial);
+  });
+  const std::span<const float> parts(task_grads_.data() + begin, n * len);
+  if (reducer_) {
+    reducer_(parts, static_cast<int64_t>(len), summed_grad_);
+  } else {
+    dist::TreeSum(parts, static_cast<int64_t>(len), summed_grad_);
+  }
+  for (size_t i = 0; i < len; ++i) grad[i] += summed_grad_[i];
 }
 
 void ApbPolicy::InitBackboneFanIn(Rng& rng) {

@@ -3,9 +3,16 @@
 // and one shared backbone f (obs_dim -> hidden... -> act_dim, ReLU) in group "backbone".
 // f runs as one GEMM per layer over all tasks' stacked rows; g and h are grouped GEMMs.
 // The TD3 baseline is the same network with every group trainable.
+//
+// The shared backbone's weight gradient over several tasks is a sum of per-task partial
+// gradients over a fixed tree (dist/tree_sum.h), not one GEMM over all rows: a run whose tasks
+// are split over processes (dist/communicator.h) then adds the same floats in the same order
+// as one process, and both give the same bits.
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <span>
 #include <vector>
 
 #include "nn/mlp.h"
@@ -57,10 +64,18 @@ class ApbPolicy {
 
   // Backward of the last Forward given d_action (rows x act_dim). Gradients accumulate into
   // every unfrozen group; the backbone's are scaled by backbone_grad_scale (1/num_tasks gives
-  // the mean over tasks of their losses, apb.md §3). A frozen backbone still passes input
+  // the mean over tasks of their losses, apb.md §3) and, for a shared backbone over several
+  // tasks, summed over tasks by the backbone reducer. A frozen backbone still passes input
   // gradients to g. d_obs (rows x obs_dim; null to skip) is overwritten.
   void Backward(ConstMatrixView obs, ConstMatrixView d_action, int64_t rows_per_task,
                 float backbone_grad_scale, ApbPolicyCache& cache, MatrixView* d_obs = nullptr);
+
+  // Sums per-task backbone gradients: parts (n x part_size, this process's tasks in order)
+  // into out (part_size). The default is the one-process tree sum; a multi-process run sets
+  // one that also adds the other processes' tasks (dist::Communicator::TreeSumAll).
+  using BackboneReducer =
+      std::function<void(std::span<const float> parts, int64_t part_size, std::span<float> out)>;
+  void set_backbone_reducer(BackboneReducer reducer) { reducer_ = std::move(reducer); }
 
   // Inits: fan-in uniform for the backbone and for meta-training adapters; scaled normal for
   // adaptation adapters. One Rng stream per task is the caller's choice of `rng`.
@@ -81,12 +96,21 @@ class ApbPolicy {
   double ForwardFlops(int64_t rows) const;
 
  private:
+  void BackboneBackwardByTask(ConstMatrixView d_f, int64_t rows_per_task, float scale,
+                              ApbPolicyCache& cache, MatrixView* d_g);
+
   ApbPolicyConfig config_;
   ParamSet params_;
   int adapter_group_, backbone_group_;
   StackedAffine g_;
   Mlp f_;
   StackedAffine h_;
+  BackboneReducer reducer_;
+  // Task k's backbone gradient sits at [begin + k * len, begin + (k + 1) * len) with begin,
+  // len the backbone group's slab range: a slab-sized span starting at k * len then puts it
+  // where the functional backward writes (the backbone is the slab's last group).
+  std::vector<float> task_grads_;
+  std::vector<float> summed_grad_;  // (len)
 };
 
 }  // namespace apb::nn

@@ -70,7 +70,8 @@ std::vector<int64_t> CheckpointHidden(const std::string& path,
 
 int RequireFamilyDims(const std::string& family, double param, int64_t obs_dim,
                       int64_t act_dim, const std::string& what) {
-  sim::BatchSim sim({family, {param}, 0, 1, {}, ""});  // checks the family and the parameter
+  // checks the family and the parameter
+  sim::BatchSim sim({.family = family, .params = {param}, .num_threads = 1});
   if (sim.obs_dim() != obs_dim || sim.act_dim() != act_dim)
     throw Error(what + " has obs_dim " + std::to_string(obs_dim) + ", act_dim " +
                 std::to_string(act_dim) + ", but family " + family + " has " +

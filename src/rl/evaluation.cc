@@ -22,7 +22,7 @@ double EvalPoint::Mean() const {
 
 Evaluator::Evaluator(const std::string& family, const std::vector<double>& params,
                      const EvalProtocol& protocol, uint64_t seed, int num_threads,
-                     const sim::SimOptions& options)
+                     const sim::SimOptions& options, int first_learner)
     : protocol_(protocol), num_learners_(static_cast<int>(params.size())) {
   if (protocol_.episodes < 1) throw Error("evaluation: episodes must be >= 1");
   if (protocol_.horizon < 0) throw Error("evaluation: horizon must be >= 0 (0: the family's)");
@@ -32,12 +32,15 @@ Evaluator::Evaluator(const std::string& family, const std::vector<double>& param
   std::vector<double> env_params;
   const int per_learner = protocol_.carry_context ? 1 : protocol_.episodes;
   for (double p : params) env_params.insert(env_params.end(), per_learner, p);
+  const uint64_t first_env = static_cast<uint64_t>(first_learner) * per_learner;
   sim_ = std::make_unique<sim::BatchSim>(sim::BatchSimConfig{.family = family,
                                                              .params = env_params,
                                                              .seed = seed,
+                                                             .first_env = first_env,
                                                              .num_threads = num_threads,
                                                              .options = options});
-  for (int e = 0; e < sim_->num_envs(); ++e) action_rng_.emplace_back(seed, kEvalActionStream + e);
+  for (int e = 0; e < sim_->num_envs(); ++e)
+    action_rng_.emplace_back(seed, kEvalActionStream + first_env + e);
   if (protocol_.horizon > sim_->horizon()) {
     throw Error("evaluation: horizon " + std::to_string(protocol_.horizon) + " exceeds " +
                 family + "'s " + std::to_string(sim_->horizon()) + " steps");

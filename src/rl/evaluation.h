@@ -62,10 +62,11 @@ class EvalPolicy {
 class Evaluator {
  public:
   // params: one task parameter per learner. The environments draw from seed-derived streams
-  // of their own.
+  // of their own; first_learner is the global index of learner 0 when the learners are split
+  // over processes, so that every learner's streams are the same wherever it runs.
   Evaluator(const std::string& family, const std::vector<double>& params,
             const EvalProtocol& protocol, uint64_t seed, int num_threads,
-            const sim::SimOptions& options = {});
+            const sim::SimOptions& options = {}, int first_learner = 0);
 
   EvalPoint Run(EvalPolicy& policy, int64_t step);
 

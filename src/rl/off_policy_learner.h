@@ -17,15 +17,26 @@
 namespace apb::h5 {
 class File;
 }
+namespace apb::dist {
+class Communicator;
+}
 
 namespace apb::rl {
 
-// The sizes a learner is built for: they come from the loop's environments.
+// The sizes a learner is built for: they come from the loop's environments. A run split over
+// processes (dist/communicator.h) gives each a contiguous block of the learners: this process
+// holds learners [first_learner, first_learner + num_learners) of total_learners, and every
+// learner draws the streams of its global index wherever it runs.
 struct LearnerDims {
   int num_learners = 1;
   int obs_dim = 0;
   int act_dim = 0;
   uint64_t seed = 0;
+  int first_learner = 0;
+  int total_learners = 0;                 // 0: num_learners (one process)
+  dist::Communicator* comm = nullptr;     // null: one process
+
+  int total() const { return total_learners > 0 ? total_learners : num_learners; }
 };
 
 class OffPolicyLearner : public EvalPolicy {

@@ -33,31 +33,58 @@ void OffPolicyConfig::Validate() const {
     throw Error("off-policy run: block_updates must be >= 1 when block_episodes is set");
 }
 
-LearnerDims LearnerDimsFor(const OffPolicyConfig& config) {
+namespace {
+
+// This process's block of the learners; refuses more ranks than learners.
+dist::Block LearnerBlock(const OffPolicyConfig& config, const dist::Communicator* comm) {
+  const int64_t n = static_cast<int64_t>(config.params.size());
+  if (comm == nullptr) return {0, n};
+  if (comm->size() > n)
+    throw Error("off-policy run: " + std::to_string(comm->size()) + " ranks for " +
+                std::to_string(n) + " learners (tasks); run at most one rank per learner");
+  return comm->BlockOf(n);
+}
+
+}  // namespace
+
+LearnerDims LearnerDimsFor(const OffPolicyConfig& config, dist::Communicator* comm) {
   config.Validate();
+  const dist::Block block = LearnerBlock(config, comm);
   const sim::TaskFamily& family = sim::GetFamily(config.family);
   const sim::ModelPtr model = sim::LoadBundledModel(family.ModelName());
-  return {static_cast<int>(config.params.size()), family.ObsDim(*model), model->nu, config.seed};
+  return {.num_learners = static_cast<int>(block.size()),
+          .obs_dim = family.ObsDim(*model),
+          .act_dim = model->nu,
+          .seed = config.seed,
+          .first_learner = static_cast<int>(block.lo),
+          .total_learners = static_cast<int>(config.params.size()),
+          .comm = comm};
 }
 
 OffPolicyLoop::OffPolicyLoop(const OffPolicyConfig& config,
-                             std::unique_ptr<OffPolicyLearner> learner)
-    : config_(config), learner_(std::move(learner)) {
+                             std::unique_ptr<OffPolicyLearner> learner, dist::Communicator* comm)
+    : config_(config), learner_(std::move(learner)), comm_(comm) {
   config_.Validate();
   APB_CHECK(learner_ != nullptr);
-  const int n = static_cast<int>(config_.params.size());
+  block_ = LearnerBlock(config_, comm_);
+  const int n = static_cast<int>(block_.size());
+  const std::vector<double> params(config_.params.begin() + block_.lo,
+                                   config_.params.begin() + block_.hi);
   const sim::SimOptions options{.never_terminate = config_.never_terminate};
-  sim_ = std::make_unique<sim::BatchSim>(sim::BatchSimConfig{.family = config_.family,
-                                                             .params = config_.params,
-                                                             .seed = config_.seed,
-                                                             .num_threads = config_.num_threads,
-                                                             .options = options});
+  sim_ = std::make_unique<sim::BatchSim>(
+      sim::BatchSimConfig{.family = config_.family,
+                          .params = params,
+                          .seed = config_.seed,
+                          .first_env = static_cast<uint64_t>(block_.lo),
+                          .num_threads = config_.num_threads,
+                          .options = options});
   evaluator_ = std::make_unique<Evaluator>(
-      config_.family, config_.params, EvalProtocol{.episodes = config_.eval_episodes},
-      config_.seed ^ kEvalSeedSalt, config_.num_threads, options);
+      config_.family, params, EvalProtocol{.episodes = config_.eval_episodes},
+      config_.seed ^ kEvalSeedSalt, config_.num_threads, options, static_cast<int>(block_.lo));
   replay_ = std::make_unique<MultiTaskReplay>(n, config_.buffer_size, sim_->obs_dim(),
                                               sim_->act_dim());
-  for (int k = 0; k < n; ++k) explore_rng_.emplace_back(config_.seed, kExploreStream + k);
+  for (int k = 0; k < n; ++k)
+    explore_rng_.emplace_back(config_.seed, kExploreStream + block_.lo + k);
   episodes_.assign(n, 0);
   block_start_.assign(n, 0);
   obs_.setZero(n, sim_->obs_dim());
@@ -132,7 +159,14 @@ void OffPolicyLoop::UpdateOnce() {
   updates_ += sim_->num_envs();
 }
 
-EvalPoint OffPolicyLoop::Evaluate() { return evaluator_->Run(*learner_, step_); }
+EvalPoint OffPolicyLoop::Evaluate() {
+  EvalPoint point = evaluator_->Run(*learner_, step_);
+  if (distributed()) {  // every rank's learners, in order, on rank 0
+    std::vector<double> all = comm_->GatherToRoot(point.returns);
+    if (comm_->rank() == 0) point.returns = std::move(all);
+  }
+  return point;
+}
 
 void OffPolicyLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
                         const std::function<void(const EvalPoint&)>& on_eval,
@@ -184,6 +218,7 @@ void OffPolicyLoop::SavePolicy(const std::string& path) const {
 }
 
 void OffPolicyLoop::WriteFinalFiles(const std::string& dir) const {
+  if (distributed()) return;  // each rank holds its learners' buffers only
   constexpr int64_t kStatesPerTask = 500;
   storage::StateSample s;
   s.num_tasks = replay_->num_tasks();

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "common/config_fields.h"
+#include "dist/communicator.h"
 #include "rl/evaluation.h"
 #include "rl/off_policy_learner.h"
 #include "rl/replay_buffer.h"
@@ -66,8 +67,12 @@ struct TransitionRows : StepRows {
 
 class OffPolicyLoop : public TrainingRun {
  public:
-  // The learner must have been built for LearnerDimsFor(config).
-  OffPolicyLoop(const OffPolicyConfig& config, std::unique_ptr<OffPolicyLearner> learner);
+  // The learner must have been built for LearnerDimsFor(config, comm). With a communicator of
+  // several ranks this process runs its block of the learners (dist/tree_sum.h: BlockOfRank);
+  // rank 0's curve holds every learner's returns. Checkpoints, the transition sink and the
+  // final replay sample are one-process features for now.
+  OffPolicyLoop(const OffPolicyConfig& config, std::unique_ptr<OffPolicyLearner> learner,
+                dist::Communicator* comm = nullptr);
   ~OffPolicyLoop() override;
 
   void Run(const std::function<void(const RunProgress&)>& on_progress,
@@ -120,8 +125,12 @@ class OffPolicyLoop : public TrainingRun {
   void SelectActions();
   void UpdateOnce();
 
+  bool distributed() const { return comm_ != nullptr && comm_->size() > 1; }
+
   OffPolicyConfig config_;
   std::unique_ptr<OffPolicyLearner> learner_;
+  dist::Communicator* comm_;
+  dist::Block block_;  // this process's learners (all of them in one process)
   std::unique_ptr<sim::BatchSim> sim_;
   std::unique_ptr<Evaluator> evaluator_;
   std::unique_ptr<MultiTaskReplay> replay_;
@@ -139,6 +148,6 @@ class OffPolicyLoop : public TrainingRun {
 };
 
 // The sizes a learner for this loop must be built with (the family's obs and action widths).
-LearnerDims LearnerDimsFor(const OffPolicyConfig& config);
+LearnerDims LearnerDimsFor(const OffPolicyConfig& config, dist::Communicator* comm = nullptr);
 
 }  // namespace apb::rl

@@ -43,6 +43,8 @@ std::string FirstDifference(const std::string& a, const std::string& b) {
 }  // namespace
 
 void OffPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
+  if (distributed())
+    throw Error("checkpoint " + path + ": runs over several MPI ranks write no checkpoints yet");
   WriteAtomically(path, [&](const std::string& tmp) {
     h5::File f = h5::File::Create(tmp);
     WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
@@ -63,6 +65,8 @@ void OffPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription
 }
 
 void OffPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription& run) {
+  if (distributed())
+    throw Error("--resume: runs over several MPI ranks cannot resume from " + path + " yet");
   if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
   const h5::File f = h5::File::OpenReadOnly(path);
   const std::string format = f.ReadStringAttribute("/", "format");

@@ -55,7 +55,7 @@ BatchSim::BatchSim(const BatchSimConfig& config) : config_(config) {
   AssignModels();
   for (int i = 0; i < num_envs_; ++i) {
     data_.push_back(MakeData(*env_model_[i]));
-    rng_.emplace_back(config_.seed, static_cast<uint64_t>(i));
+    rng_.emplace_back(config_.seed, config_.first_env + static_cast<uint64_t>(i));
   }
   episode_steps_.assign(num_envs_, 0);
   episode_sum_.assign(num_envs_, 0.0);

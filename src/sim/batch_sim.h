@@ -36,7 +36,10 @@ struct BatchSimState {
 struct BatchSimConfig {
   std::string family;          // a registered family name (sim/registry.h)
   std::vector<double> params;  // one task parameter per environment; size = num_envs
-  uint64_t seed = 0;           // environment i draws from Rng(seed, i)
+  uint64_t seed = 0;           // environment i draws from Rng(seed, first_env + i)
+  // The global index of environment 0 when a run's environments are split over processes
+  // (dist/communicator.h): each environment draws the same stream wherever it runs.
+  uint64_t first_env = 0;
   int num_threads = 0;         // 0: oneTBB's default (all hardware threads)
   SimOptions options;
   std::string model_path;      // empty: data/models/<family's model>.xml

@@ -2,6 +2,7 @@
 // meta-training distribution act in lockstep; each has its adapters, twin critic and replay
 // buffer; all share one backbone, trained on the mean of their actor losses. Writes
 // DIR/backbone.h5 (the whole multi-task actor; `apb adapt --backbone` takes its backbone).
+#include <cstdio>
 #include <memory>
 #include <string>
 
@@ -12,6 +13,7 @@
 #include "tool/run_flags.h"
 #include "tool/run_output.h"
 #include "tool/preset.h"
+#include "tool/world.h"
 
 namespace apb::tool {
 namespace {
@@ -23,6 +25,16 @@ struct MetaTrainFlags {
 };
 
 constexpr uint64_t kTaskSamplerStream = 0x7a5c'5a3d;
+
+// What a run over several ranks cannot do yet: checkpoints, and so --resume.
+void CheckMultiRankFlags(const CLI::App& cmd, RunFlags* run) {
+  if (!run->resume.empty())
+    throw Error("--resume: runs over several MPI ranks write no checkpoints yet");
+  if (cmd.count("--checkpoint-every") && run->checkpoint_every > 0)
+    throw Error("--checkpoint-every: runs over several MPI ranks write no checkpoints yet "
+                "(pass --checkpoint-every 0, or run in one process)");
+  run->checkpoint_every = 0;
+}
 
 void Run(const MetaTrainFlags& f, CLI::App* cmd) {
   rl::Td3RunConfig config;
@@ -50,10 +62,22 @@ void Run(const MetaTrainFlags& f, CLI::App* cmd) {
   config.learner.td3.shared_backbone = true;
   ValidateFields(config, "apb meta-train");
 
-  const std::unique_ptr<rl::OffPolicyLoop> loop = rl::MakeTd3Loop(config);
+  dist::Communicator& world = World();
+  RunFlags run = f.run;
+  if (world.size() > 1) CheckMultiRankFlags(*cmd, &run);
+  const std::unique_ptr<rl::OffPolicyLoop> loop = rl::MakeTd3Loop(config, &world);
+  if (world.rank() > 0) {
+    // the other ranks step their tasks and take part in every collective: the evaluations'
+    // gathers, and the policy file's after each of them (rank 0 writes it)
+    loop->Run({}, [&](const rl::EvalPoint&) { loop->SavePolicy(""); });
+    return;
+  }
   const RunOutput out =
-      RunOutput::For(RunDirectory(f.out, f.run), "meta-train", config, "backbone.h5");
-  RunWithOutput(*loop, out, f.run);
+      RunOutput::For(RunDirectory(f.out, run), "meta-train", config, "backbone.h5");
+  if (world.size() > 1)
+    std::printf("# %d MPI ranks, %lld tasks each (rank 0 writes the run directory)\n",
+                world.size(), static_cast<long long>(world.BlockOf(config.loop.params.size()).size()));
+  RunWithOutput(*loop, out, run);
 }
 
 }  // namespace

@@ -14,8 +14,28 @@
 #include "nn/gemm.h"
 #include "tool/commands.h"
 #include "tool/invocation.h"
+#include "tool/world.h"
+
+namespace {
+
+// Under mpirun an error on one rank must end every rank (the others would wait for it in the
+// next collective): the world communicator prints it with the rank and aborts the job.
+int Fail(int status, const std::string& message) {
+  apb::dist::Communicator& world = apb::tool::World();
+  if (world.size() > 1) world.ReportFatal(message);
+  std::fprintf(stderr, "%s\n", message.c_str());
+  return status;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
+  try {
+    apb::tool::SetWorld(apb::dist::MakeWorldCommunicator(&argc, &argv));
+  } catch (const apb::Error& e) {
+    std::fprintf(stderr, "apb: error: %s\n", e.what());
+    return 1;
+  }
   CLI::App app{"apb: Adaptive Policy Backbone meta-RL on multicore CPUs (version " APB_VERSION ")"};
   app.require_subcommand(1);
   // the machine and kernel a result depends on (docs/conventions.md: ISAs differ in the bits)
@@ -35,6 +55,10 @@ int main(int argc, char** argv) {
   apb::tool::RegisterBc(app);
   apb::tool::RecordInvocation({argv + 1, argv + argc});
   try {
+    const std::string command = argc > 1 ? argv[1] : "";
+    if (apb::tool::World().size() > 1 && command != "meta-train" && command.rfind("-", 0) != 0)
+      throw apb::Error("apb " + command + " runs in one process; of the commands, only " +
+                       "meta-train runs over several MPI ranks (run it without mpirun)");
     if (argc >= 4 && std::string(argv[2]) == "--resume") {
       // `apb <command> --resume DIR [--steps N ...]`: the run's own command line, continued
       std::vector<std::string> args =
@@ -48,20 +72,17 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   } catch (const apb::Error& e) {
-    std::fprintf(stderr, "apb: error: %s\n", e.what());
-    return 1;
+    return Fail(1, std::string("apb: error: ") + e.what());
   } catch (const std::bad_alloc&) {
     // readers check sizes from files before allocating; what is left is a flag or a file
     // that is simply too large for this machine's memory
-    std::fprintf(stderr, "apb: error: out of memory in 'apb %s' (a size given by a flag, "
-                 "preset or file too large for this machine?)\n", argc > 1 ? argv[1] : "");
-    return 1;
+    return Fail(1, std::string("apb: error: out of memory in 'apb ") + (argc > 1 ? argv[1] : "") +
+                       "' (a size given by a flag, preset or file too large for this machine?)");
   } catch (const std::filesystem::filesystem_error& e) {
-    std::fprintf(stderr, "apb: error: %s\n", e.what());  // names the path
-    return 1;
+    return Fail(1, std::string("apb: error: ") + e.what());  // names the path
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "apb: unexpected error: %s\n", e.what());
-    return 2;
+    return Fail(2, std::string("apb: unexpected error: ") + e.what());
   }
+  apb::tool::SetWorld(apb::dist::MakeLocalCommunicator());  // ends MPI, if it ran
   return 0;
 }

@@ -14,3 +14,9 @@ if(APB_WITH_MPI)
   set_tests_properties(dist_mpi_rank_failure PROPERTIES TIMEOUT 120
     PASS_REGULAR_EXPRESSION "rank 2 of 3: deliberate failure")
 endif()
+if(APB_WITH_MPI)
+  add_test(NAME dist_mpi_meta_train_test
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi_meta_train_test.sh $<TARGET_FILE:apb>
+                   ${MPIEXEC_EXECUTABLE})
+  set_tests_properties(dist_mpi_meta_train_test PROPERTIES TIMEOUT 300)
+endif()

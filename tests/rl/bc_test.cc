@@ -125,7 +125,7 @@ TEST(BcTest, BadFlagsAreRejected) {
 
 TEST(BcTest, EvaluationIsDeterministic) {
   const BcConfig c = SmallConfig("full");
-  sim::BatchSim probe({"point-reach", {0.0}, 0, 1, {}, ""});
+  sim::BatchSim probe({.family = "point-reach", .params = {0.0}, .num_threads = 1});
   auto policy = MakeBcPolicy(c, "point-reach", probe.obs_dim(), probe.act_dim(), "");
   const auto a = EvaluatePolicy(*policy, "point-reach", 0.5, 50, 3, 4, 1);
   const auto b = EvaluatePolicy(*policy, "point-reach", 0.5, 50, 3, 4, 2);
@@ -137,7 +137,7 @@ TEST(BcTest, EvaluationIsDeterministic) {
 // Demonstrations of another width than the family's (issue 18, defect 3): refused by name
 // before training; evaluation of such a policy used to read past its action buffer.
 TEST(BcTest, DemosOfAnotherWidthThanTheFamilyAreRefusedBeforeTraining) {
-  sim::BatchSim probe({"point-reach", {0.5}, 0, 1, {}, ""});
+  sim::BatchSim probe({.family = "point-reach", .params = {0.5}, .num_threads = 1});
   EXPECT_EQ(RequireFamilyDims("point-reach", 0.5, 4, 2, "demos.h5"), probe.horizon());
   try {
     RequireFamilyDims("point-reach", 0.5, 4, 6, "demos.h5");

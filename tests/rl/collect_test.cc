@@ -32,7 +32,7 @@ std::unique_ptr<nn::ApbPolicy> RandomPolicy(int num_tasks, int obs_dim, int act_
 
 // Collects point-reach transitions to `path` and returns them read back.
 storage::Dataset CollectPointReach(const std::string& path, int threads, int64_t n, int h) {
-  sim::BatchSim probe({"point-reach", {0.0}, 0, 1, {}, ""});
+  sim::BatchSim probe({.family = "point-reach", .params = {0.0}, .num_threads = 1});
   auto policy = RandomPolicy(1, probe.obs_dim(), probe.act_dim());
   CollectConfig c{"point-reach", 0.5, n, h, 4, 9, threads, "random"};
   storage::DatasetInfo info{"point-reach", 0.5, 9, "random", h, APB_VERSION,
@@ -72,7 +72,7 @@ TEST(CollectTest, SameSeedSameFileOnAnyThreadCount) {
 }
 
 TEST(CollectTest, HorizonBeyondTheFamilysIsRejected) {
-  sim::BatchSim probe({"point-reach", {0.0}, 0, 1, {}, ""});
+  sim::BatchSim probe({.family = "point-reach", .params = {0.0}, .num_threads = 1});
   auto policy = RandomPolicy(1, probe.obs_dim(), probe.act_dim());
   storage::DatasetInfo info{"point-reach", 0.0, 0, "random", 1000, APB_VERSION,
                             probe.obs_dim(), probe.act_dim()};

@@ -7,6 +7,7 @@
 
 #include "common/error.h"
 #include "common/lap_timer.h"
+#include "dist/communicator.h"
 #include "rl/adapter_reset.h"
 
 namespace apb::rl {
@@ -49,6 +50,8 @@ const Td3Config& Validated(const Td3Config& c) {
 
 void Td3Config::Validate() const {
   if (num_tasks < 1) throw Error("td3 config: num_tasks must be >= 1");
+  if (first_task < 0 || (total_tasks > 0 && first_task + num_tasks > total_tasks))
+    throw Error("td3 config: tasks [first_task, first_task + num_tasks) must lie in total_tasks");
   if (obs_dim < 1 || act_dim < 1) throw Error("td3 config: obs_dim and act_dim must be >= 1");
   ValidateFields(*this, "td3 config");
 }
@@ -60,16 +63,25 @@ Td3::Td3(const Td3Config& config)
       critic_(std::make_unique<nn::TwinCritic>(CriticConfig(config_))),
       critic_target_(std::make_unique<nn::TwinCritic>(CriticConfig(config_))),
       batch_(config_.num_tasks, config_.batch_size, config_.obs_dim, config_.act_dim) {
-  const int t = config_.num_tasks;
-  Rng shared_init = TaskStream(config_.seed, kInit, t);  // the shared backbone's own stream
+  const int t = config_.num_tasks, first = config_.first_task;
+  // the shared backbone's own stream, after every task's
+  Rng shared_init = TaskStream(config_.seed, kInit, TotalTasks());
   if (config_.shared_backbone) actor_->InitBackboneFanIn(shared_init);
   for (int k = 0; k < t; ++k) {
-    Rng init = TaskStream(config_.seed, kInit, k);
+    Rng init = TaskStream(config_.seed, kInit, first + k);
     if (!config_.shared_backbone) actor_->f().InitFanInUniform(k, init);
     actor_->InitAdaptersFanIn(k, init);
     critic_->InitFanInUniform(k, init);
-    sample_rng_.push_back(TaskStream(config_.seed, kSample, k));
-    noise_rng_.push_back(TaskStream(config_.seed, kTargetNoise, k));
+    sample_rng_.push_back(TaskStream(config_.seed, kSample, first + k));
+    noise_rng_.push_back(TaskStream(config_.seed, kTargetNoise, first + k));
+  }
+  if (config_.comm != nullptr && config_.shared_backbone) {
+    dist::Communicator* comm = config_.comm;
+    const int64_t total = TotalTasks();
+    actor_->set_backbone_reducer(
+        [comm, total](std::span<const float> parts, int64_t part_size, std::span<float> out) {
+          comm->TreeSumAll(parts, part_size, total, out);
+        });
   }
   nn::CopyParams(actor_->params(), actor_target_->params());
   nn::CopyParams(critic_->params(), critic_target_->params());
@@ -201,7 +213,7 @@ double Td3::ActorStep(const StackedBatch& batch) {
   for (int64_t r = 0; r < rows; ++r) loss -= q1[r];
   actor_->params().ZeroGrad();
   const float backbone_scale =
-      config_.shared_backbone ? 1.0f / static_cast<float>(config_.num_tasks) : 1.0f;
+      config_.shared_backbone ? 1.0f / static_cast<float>(TotalTasks()) : 1.0f;
   actor_->Backward(obs, d_action, b, backbone_scale, actor_cache_, nullptr);
   actor_adam_->Step(actor_->params());
   return loss / rows;

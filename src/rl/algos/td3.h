@@ -17,6 +17,10 @@
 #include "nn/twin_critic.h"
 #include "rl/replay_buffer.h"
 
+namespace apb::dist {
+class Communicator;
+}
+
 namespace apb::rl {
 
 struct Td3Config {
@@ -35,6 +39,12 @@ struct Td3Config {
   float backbone_lr = 3e-4f;                 // the backbone f
   float critic_lr = 3e-4f;
   uint64_t seed = 0;
+  // When the tasks are split over processes: this learner's tasks are [first_task, first_task
+  // + num_tasks) of total_tasks (0: num_tasks), and `comm` adds the shared backbone's gradient
+  // over all of them (nn/apb_policy.h). Set by the run, not settable.
+  int first_task = 0;
+  int total_tasks = 0;
+  dist::Communicator* comm = nullptr;
 
   // Throws apb::Error naming the field.
   void Validate() const;
@@ -87,6 +97,7 @@ class Td3 {
   nn::ConstMatrixView targets() const { return nn::View(target_y_); }  // (rows x 1)
 
   const Td3Config& config() const { return config_; }
+  int TotalTasks() const { return config_.total_tasks > 0 ? config_.total_tasks : config_.num_tasks; }
   nn::ApbPolicy& actor() { return *actor_; }
   const nn::ApbPolicy& actor() const { return *actor_; }
   nn::ApbPolicy& actor_target() { return *actor_target_; }

@@ -1,8 +1,10 @@
 #include "rl/algos/td3_learner.h"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "common/error.h"
+#include "dist/communicator.h"
 #include "rl/action_noise.h"
 #include "rl/checkpoint_io.h"
 #include "rl/policy_file.h"
@@ -22,6 +24,9 @@ Td3Config WithDims(Td3Config c, const LearnerDims& dims) {
   c.obs_dim = dims.obs_dim;
   c.act_dim = dims.act_dim;
   c.seed = dims.seed;
+  c.first_task = dims.first_learner;
+  c.total_tasks = dims.total_learners;
+  c.comm = dims.comm;
   return c;
 }
 
@@ -47,7 +52,8 @@ Td3Learner::Td3Learner(const Td3LearnerConfig& config, const LearnerDims& dims)
     adapt_batch_ = std::make_unique<StackedBatch>(n, kAdaptRows, dims.obs_dim, dims.act_dim);
     adapt_clean_cache_ = td3_->actor().MakeCache(adapt_batch_->rows());
     adapt_noisy_cache_ = acting_->MakeCache(adapt_batch_->rows());
-    for (int k = 0; k < n; ++k) adapt_rng_.emplace_back(dims.seed, kAdaptStream + n + k);
+    for (int k = 0; k < n; ++k)
+      adapt_rng_.emplace_back(dims.seed, kAdaptStream + dims.total() + dims.first_learner + k);
   }
 }
 
@@ -128,7 +134,31 @@ void Td3Learner::PrepareActor(const std::function<void(nn::ApbPolicy&)>& change,
 void Td3Learner::SavePolicy(const std::string& path, const std::string& family,
                             const std::vector<double>& params) const {
   const nn::ApbPolicy& actor = td3_->actor();
-  rl::SavePolicy(path, actor, {actor.config(), family, params});
+  dist::Communicator* comm = config_.td3.comm;
+  if (comm == nullptr || comm->size() == 1) {
+    rl::SavePolicy(path, actor, {actor.config(), family, params});
+    return;
+  }
+  // Every rank calls this: the tasks' tensors (task-major) are gathered in rank order, which
+  // is task order, into a policy of all tasks that rank 0 writes; a shared backbone is the
+  // same on every rank.
+  nn::ApbPolicyConfig all = actor.config();
+  all.num_tasks = td3_->TotalTasks();
+  std::unique_ptr<nn::ApbPolicy> whole;
+  if (comm->rank() == 0) whole = std::make_unique<nn::ApbPolicy>(all);
+  const nn::ParamSet& mine = actor.params();
+  for (size_t i = 0; i < mine.tensors().size(); ++i) {
+    const nn::TensorInfo& t = mine.tensors()[i];
+    const std::span<const float> values(mine.Value(static_cast<int>(i)), t.size);
+    const bool shared = all.shared_backbone && t.group == actor.backbone_group();
+    const std::vector<float> gathered =
+        shared ? std::vector<float>(values.begin(), values.end()) : comm->GatherToRoot(values);
+    if (!whole) continue;
+    const int j = whole->params().FindTensor(t.name);
+    APB_CHECK(j >= 0 && whole->params().tensors()[j].size == static_cast<int64_t>(gathered.size()));
+    std::copy(gathered.begin(), gathered.end(), whole->params().Value(j));
+  }
+  if (whole) rl::SavePolicy(path, *whole, {all, family, params});
 }
 
 std::string Td3Learner::LearningStages() const {
@@ -201,9 +231,10 @@ void Td3Learner::Load(const h5::File& f, const std::string& g) {
   }
 }
 
-std::unique_ptr<OffPolicyLoop> MakeTd3Loop(const Td3RunConfig& config) {
-  auto learner = std::make_unique<Td3Learner>(config.learner, LearnerDimsFor(config.loop));
-  return std::make_unique<OffPolicyLoop>(config.loop, std::move(learner));
+std::unique_ptr<OffPolicyLoop> MakeTd3Loop(const Td3RunConfig& config,
+                                           dist::Communicator* comm) {
+  auto learner = std::make_unique<Td3Learner>(config.learner, LearnerDimsFor(config.loop, comm));
+  return std::make_unique<OffPolicyLoop>(config.loop, std::move(learner), comm);
 }
 
 }  // namespace apb::rl

@@ -96,6 +96,8 @@ class Td3Learner : public OffPolicyLearner {
 };
 
 // The loop of a TD3 run with its learner; the learner is loop->learner_as<Td3Learner>().
-std::unique_ptr<OffPolicyLoop> MakeTd3Loop(const Td3RunConfig& config);
+// comm: the run's processes when split over MPI ranks (rl/off_policy_loop.h); null: one.
+std::unique_ptr<OffPolicyLoop> MakeTd3Loop(const Td3RunConfig& config,
+                                           dist::Communicator* comm = nullptr);
 
 }  // namespace apb::rl
