@@ -17,7 +17,7 @@ class LocalCommunicator : public Communicator {
     if (static_cast<int64_t>(local.size()) != n_parts * part_size)
       throw Error("tree sum: " + std::to_string(local.size()) + " values for " +
                   std::to_string(n_parts) + " parts of " + std::to_string(part_size));
-    TreeSum(local, part_size, out);
+    TreeSumRange(local, 0, part_size, 0, n_parts, out, scratch_);
   }
   std::vector<double> GatherToRoot(std::span<const double> local) override {
     return {local.begin(), local.end()};
@@ -31,6 +31,9 @@ class LocalCommunicator : public Communicator {
     std::fprintf(stderr, "%s\n", message.c_str());
     std::exit(1);
   }
+
+ private:
+  std::vector<float> scratch_;
 };
 
 }  // namespace

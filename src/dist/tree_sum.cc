@@ -2,22 +2,29 @@
 
 #include <algorithm>
 
+#include <oneapi/tbb/parallel_for.h>
+
 #include "common/error.h"
 
 namespace apb::dist {
 namespace {
 
-// Sums [lo, hi) into out; scratch holds one part per tree level below `level`.
-void SumNode(const float* parts, int64_t first, int64_t part_size, int64_t lo, int64_t hi,
-             float* out, float* scratch) {
+// Columns per parallel job: every column's sum is its own tree, so any split of the columns
+// gives the same bits.
+constexpr int64_t kColumnsPerJob = 4096;
+
+// Sums columns [c0, c0 + width) of the parts [lo, hi) into out (those columns); scratch holds
+// one row of `width` per tree level.
+void SumNode(const float* parts, int64_t first, int64_t part_size, int64_t c0, int64_t width,
+             int64_t lo, int64_t hi, float* out, float* scratch) {
   if (hi - lo == 1) {
-    std::copy_n(parts + (lo - first) * part_size, part_size, out);
+    std::copy_n(parts + (lo - first) * part_size + c0, width, out);
     return;
   }
   const int64_t mid = TreeMid(lo, hi);
-  SumNode(parts, first, part_size, lo, mid, out, scratch);
-  SumNode(parts, first, part_size, mid, hi, scratch, scratch + part_size);
-  for (int64_t i = 0; i < part_size; ++i) out[i] += scratch[i];
+  SumNode(parts, first, part_size, c0, width, lo, mid, out, scratch);
+  SumNode(parts, first, part_size, c0, width, mid, hi, scratch, scratch + width);
+  for (int64_t i = 0; i < width; ++i) out[i] += scratch[i];
 }
 
 int TreeDepth(int64_t n) {
@@ -50,9 +57,14 @@ void TreeSumRange(std::span<const float> parts, int64_t first, int64_t part_size
   const int64_t held = part_size > 0 ? static_cast<int64_t>(parts.size()) / part_size : 0;
   APB_CHECK(part_size >= 1 && lo >= first && lo < hi && hi <= first + held);
   APB_CHECK(static_cast<int64_t>(out.size()) == part_size);
-  const size_t need = static_cast<size_t>(TreeDepth(hi - lo) * part_size);
-  if (scratch.size() < need) scratch.resize(need);
-  SumNode(parts.data(), first, part_size, lo, hi, out.data(), scratch.data());
+  const int64_t jobs = (part_size + kColumnsPerJob - 1) / kColumnsPerJob;
+  const int64_t per_job = TreeDepth(hi - lo) * kColumnsPerJob;  // one row per tree level
+  if (static_cast<int64_t>(scratch.size()) < jobs * per_job) scratch.resize(jobs * per_job);
+  tbb::parallel_for(int64_t{0}, jobs, [&](int64_t j) {
+    const int64_t c0 = j * kColumnsPerJob, width = std::min(kColumnsPerJob, part_size - c0);
+    SumNode(parts.data(), first, part_size, c0, width, lo, hi, out.data() + c0,
+            scratch.data() + j * per_job);
+  });
 }
 
 void TreeSum(std::span<const float> parts, int64_t part_size, std::span<float> out) {

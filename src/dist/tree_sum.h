@@ -28,11 +28,14 @@ int RankOfItem(int64_t i, int ranks, int64_t n);
 
 // Sums the parts [lo, hi) of `parts` (part k at parts[(k - first) * part_size], the span
 // holding parts [first, first + parts.size() / part_size)) over the tree into out (part_size).
-// scratch: reused between calls, grown as needed (one part per tree level).
+// Blocks of columns run in parallel; every column is its own tree, so the bits do not depend
+// on the thread count. scratch: the caller's, grown on first use (about one part per tree
+// level), so that repeated sums allocate nothing.
 void TreeSumRange(std::span<const float> parts, int64_t first, int64_t part_size, int64_t lo,
                   int64_t hi, std::span<float> out, std::vector<float>& scratch);
 
-// out (part_size) = the tree sum of all parts in parts (n * part_size, part k at k * part_size).
+// out (part_size) = the tree sum of all parts in parts (n * part_size, part k at k * part_size);
+// allocates its scratch.
 void TreeSum(std::span<const float> parts, int64_t part_size, std::span<float> out);
 
 }  // namespace apb::dist

@@ -126,7 +126,7 @@ void ApbPolicy::BackboneBackwardByTask(ConstMatrixView d_f, int64_t rows_per_tas
   if (reducer_) {
     reducer_(parts, static_cast<int64_t>(len), summed_grad_);
   } else {
-    dist::TreeSum(parts, static_cast<int64_t>(len), summed_grad_);
+    dist::TreeSumRange(parts, 0, static_cast<int64_t>(len), 0, n, summed_grad_, sum_scratch_);
   }
   for (size_t i = 0; i < len; ++i) grad[i] += summed_grad_[i];
 }

@@ -111,6 +111,7 @@ class ApbPolicy {
   // where the functional backward writes (the backbone is the slab's last group).
   std::vector<float> task_grads_;
   std::vector<float> summed_grad_;  // (len)
+  std::vector<float> sum_scratch_;  // the tree sum's
 };
 
 }  // namespace apb::nn
