@@ -11,6 +11,7 @@ add_library(apb_nn STATIC
   gemm.cc
   gemm_avx2.cc
   gemm_avx512.cc
+  gru.cc
   grad_clip.cc
   init.cc
   log_std_param.cc
