@@ -24,5 +24,6 @@ add_library(apb_rl STATIC
   algos/sac.cc
   algos/vpg.cc
   algos/bc.cc
+  algos/ppo.cc
 )
 target_link_libraries(apb_rl PUBLIC apb_common apb_nn apb_sim apb_storage TBB::tbb)
