@@ -25,5 +25,8 @@ add_library(apb_rl STATIC
   algos/vpg.cc
   algos/bc.cc
   algos/ppo.cc
+  algos/varibad_buffer.cc
+  algos/varibad_encoder.cc
+  algos/varibad_vae.cc
 )
 target_link_libraries(apb_rl PUBLIC apb_common apb_nn apb_sim apb_storage TBB::tbb)
