@@ -28,5 +28,7 @@ add_library(apb_rl STATIC
   algos/varibad_buffer.cc
   algos/varibad_encoder.cc
   algos/varibad_vae.cc
+  algos/varibad_norm.cc
+  algos/varibad.cc
 )
 target_link_libraries(apb_rl PUBLIC apb_common apb_nn apb_sim apb_storage TBB::tbb)

@@ -56,7 +56,8 @@ OnPolicyLoop::OnPolicyLoop(const OnPolicyConfig& config, std::unique_ptr<OnPolic
                                                              .num_threads = config_.num_threads,
                                                              .options = options});
   evaluator_ = std::make_unique<Evaluator>(
-      config_.family, config_.params, EvalProtocol{.episodes = config_.eval_episodes},
+      config_.family, config_.params,
+      EvalProtocol{.episodes = config_.eval_episodes, .carry_context = learner_->carry_context()},
       config_.seed ^ kEvalSeedSalt, config_.num_threads, options);
   const int n = sim_->num_envs();
   rollout_ = std::make_unique<RolloutStore>(n, config_.rollout_steps, sim_->obs_dim(),
@@ -96,9 +97,10 @@ void OnPolicyLoop::CollectRollout() {
       const float* src = (ended ? sim.final_obs() : sim.obs()).data() + static_cast<size_t>(e) * ds;
       std::copy(src, src + ds, next_obs_.data() + static_cast<size_t>(e) * ds);
     }
-    rollout_->Add({n, ds, da, Flat(obs_), Flat(actions_), sim.rewards(), Flat(next_obs_),
-                   sim.terminated(), sim.truncated()},
-                  log_prob_);
+    const StepRows rows{n, ds, da, Flat(obs_), Flat(actions_), sim.rewards(), Flat(next_obs_),
+                        sim.terminated(), sim.truncated()};
+    learner_->ObserveContext(rows);
+    rollout_->Add(rows, log_prob_);
   }
   step_ += steps;
 }
@@ -106,8 +108,10 @@ void OnPolicyLoop::CollectRollout() {
 void OnPolicyLoop::Iterate() {
   if (config_.resample_tasks && iterations_ > 0) {
     ResampleTasks();  // SetParams restarts every episode
+    learner_->ResetContext(sim_->num_envs());
   } else if (config_.reset_each_iteration) {
     sim_->Reset();
+    learner_->ResetContext(sim_->num_envs());
   }
   CollectRollout();
   last_loss_ = learner_->Update(*rollout_);

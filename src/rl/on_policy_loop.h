@@ -72,6 +72,9 @@ class OnPolicyLearner : public EvalPolicy {
                           const std::vector<double>& params) const = 0;
   virtual double LearningSeconds() const = 0;
   virtual std::string LearningStages() const = 0;
+  // Whether evaluation carries the task context across consecutive episodes (VariBAD); the
+  // loop resets the context whenever it restarts the episodes and shows it every step.
+  virtual bool carry_context() const { return false; }
 };
 
 // The sizes an on-policy learner is built for (num_learners, obs and action widths, seed);

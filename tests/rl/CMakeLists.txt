@@ -2,4 +2,4 @@ apb_add_test(rl_test SOURCES replay_buffer_test.cc evaluation_test.cc returns_te
 apb_add_test(rl_collect_test SOURCES collect_test.cc LIBS apb_rl)
 apb_add_test(rl_bc_test SOURCES bc_test.cc offline_test.cc LIBS apb_rl)
 apb_add_test(rl_ppo_test SOURCES ppo_test.cc LIBS apb_rl)
-apb_add_test(rl_varibad_test SOURCES varibad_vae_test.cc LIBS apb_rl)
+apb_add_test(rl_varibad_test SOURCES varibad_vae_test.cc varibad_test.cc LIBS apb_rl)

@@ -1,0 +1,126 @@
+// The VariBAD learner on the on-policy loop: the belief carried across the episode boundary
+// inside a meta-episode and reset at the next, the same curve on 1 and 2 threads, and a
+// checkpoint that resumes bit-identically after the run is killed.
+#include "rl/algos/varibad.h"
+
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "common/expect_error.h"
+
+namespace apb::rl {
+namespace {
+
+// point-reach tasks drawn fresh every iteration; one iteration = one meta-episode of 2
+// episodes of 50 steps.
+VaribadRunConfig Small(int threads) {
+  VaribadRunConfig r;
+  r.loop.family = "point-reach";
+  r.loop.params = {0.0, 0.0, 0.0};  // three task slots
+  r.loop.envs_per_learner = 1;
+  r.loop.rollout_steps = 100;
+  r.loop.resample_tasks = true;
+  r.loop.steps = 100 * 6;
+  r.loop.eval_every = 200;
+  r.loop.eval_episodes = 2;
+  r.loop.seed = 4;
+  r.loop.num_threads = threads;
+  VaribadConfig& v = r.varibad;
+  v.policy_hidden = {16, 16};
+  v.ppo.minibatches = 4;
+  v.buffer_trajectories = 8;
+  v.vae.encoder = {.action_embed = 4, .state_embed = 4, .reward_embed = 4, .hidden = 8,
+                   .latent = 2};
+  v.vae.decoder_hidden = {8};
+  v.vae.batch = 3;
+  v.vae.elbo_samples = 5;
+  v.vae.decode_samples = 5;
+  v.vae.tbptt = 30;
+  return r;
+}
+
+TEST(Varibad, BeliefCarriesAcrossTheEpisodeBoundaryAndResetsToThePrior) {
+  const VaribadRunConfig r = Small(1);
+  VaribadLearner learner(r.varibad, LearnerDimsFor(r.loop), 1, r.loop.rollout_steps);
+  const VaribadEncoder& enc = learner.vae().encoder();
+  nn::RowMatrix prior(3, 2 * enc.latent());
+  enc.Prior(nn::View(prior));
+  EXPECT_EQ(learner.belief(), prior);
+  const int ds = LearnerDimsFor(r.loop).obs_dim, da = LearnerDimsFor(r.loop).act_dim;
+  std::vector<float> obs(3 * ds, 0.1f), act(3 * da, 0.3f), rew = {-1.0f, -0.5f, 0.2f};
+  std::vector<float> next(3 * ds, 0.2f);
+  std::vector<uint8_t> no(3, 0), ended = {1, 1, 1};
+  // two steps; every episode ends (is truncated) at the first
+  learner.ObserveContext({3, ds, da, obs, act, rew, next, no, ended});
+  const nn::RowMatrix after_one = learner.belief();
+  learner.ObserveContext({3, ds, da, next, act, rew, obs, no, no});
+  // the same two transitions as one sequence from the zero state
+  VaribadEncoderCache cache = enc.MakeCache(2, 3);
+  std::vector<float> a2 = act, r2 = rew, s2 = next;
+  a2.insert(a2.end(), act.begin(), act.end());
+  r2.insert(r2.end(), rew.begin(), rew.end());
+  s2.insert(s2.end(), obs.begin(), obs.end());
+  enc.Forward({a2.data(), 6, da}, {r2.data(), 6, 1}, {s2.data(), 6, ds}, 2, cache);
+  const nn::ConstMatrixView seq = enc.Beliefs(cache, 2, 3);
+  for (int64_t i = 0; i < learner.belief().size(); ++i) {
+    EXPECT_EQ(after_one.data()[i], seq.data[3 * 2 * enc.latent() + i]);
+    EXPECT_EQ(learner.belief().data()[i], seq.data[6 * 2 * enc.latent() + i]);
+  }
+  EXPECT_NE(after_one, prior);
+  learner.ResetContext(3);
+  EXPECT_EQ(learner.belief(), prior);
+}
+
+TEST(Varibad, SameSeedSameCurveOnOneAndTwoThreads) {
+  const auto one = MakeVaribadLoop(Small(1)), two = MakeVaribadLoop(Small(2));
+  one->Run(nullptr);
+  two->Run(nullptr);
+  ASSERT_EQ(one->curve().size(), 4u);  // steps 0, 200, 400, 600
+  for (size_t i = 0; i < one->curve().size(); ++i)
+    EXPECT_EQ(one->curve()[i].returns, two->curve()[i].returns) << i;
+  const auto& va = one->learner_as<VaribadLearner>();
+  const auto& vb = two->learner_as<VaribadLearner>();
+  EXPECT_EQ(va.last_vae_loss().total, vb.last_vae_loss().total);
+  EXPECT_GT(va.last_vae_loss().total, 0.0);
+  const auto a = const_cast<VaribadVae&>(va.vae()).params().values();
+  const auto b = const_cast<VaribadVae&>(vb.vae()).params().values();
+  EXPECT_TRUE(std::equal(a.begin(), a.end(), b.begin()));
+}
+
+struct Killed {};
+
+TEST(Varibad, CheckpointResumesBitIdenticallyAfterAKill) {
+  const VaribadRunConfig r = Small(2);
+  const std::string path = ::testing::TempDir() + "/varibad_checkpoint.h5";
+  const RunDescription run{"varibad", "varibad"};
+  {
+    const auto doomed = MakeVaribadLoop(r);
+    doomed->set_checkpoint_hook(300, [&] { doomed->SaveCheckpoint(path, run); });
+    EXPECT_THROW(doomed->Run([](const RunProgress& p) { if (p.step >= 400) throw Killed{}; },
+                             {}, 0.0),
+                 Killed);
+  }
+  const auto resumed = MakeVaribadLoop(r);
+  resumed->LoadCheckpoint(path, run);
+  EXPECT_EQ(resumed->step(), 300);
+  resumed->Run(nullptr);
+  const auto full = MakeVaribadLoop(r);
+  full->Run(nullptr);
+  ASSERT_EQ(resumed->curve().size(), full->curve().size());
+  for (size_t i = 0; i < full->curve().size(); ++i)
+    EXPECT_EQ(resumed->curve()[i].returns, full->curve()[i].returns) << i;
+  const auto& va = resumed->learner_as<VaribadLearner>();
+  const auto& vb = full->learner_as<VaribadLearner>();
+  EXPECT_EQ(va.last_vae_loss().total, vb.last_vae_loss().total);
+  std::filesystem::remove(path);
+}
+
+TEST(Varibad, AnIterationMustBeAWholeMetaEpisode) {
+  VaribadRunConfig r = Small(1);
+  r.loop.steps = 150;
+  apb::testing::ExpectErrorMentions([&] { MakeVaribadLoop(r); }, "multiple of rollout_steps");
+}
+
+}  // namespace
+}  // namespace apb::rl
