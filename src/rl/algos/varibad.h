@@ -39,13 +39,13 @@ template <class V>
 void VisitFields(VaribadConfig& c, V& v) {
   v.Field("policy_hidden", c.policy_hidden, {.lo = 1, .hi = 4096, .min_size = 1, .max_size = 16});
   v.Field("init_std", c.init_std, {.lo = 0, .hi = 100, .lo_open = true});
-  v.Section("ppo", c.ppo);
-  v.Section("vae", c.vae);
   v.Field("buffer_trajectories", c.buffer_trajectories, {.lo = 1, .hi = 1e7});
   v.Field("vae_updates", c.vae_updates, {.lo = 0, .hi = 10000});
   v.Field("norm_obs", c.norm_obs, {});
   v.Field("norm_belief", c.norm_belief, {});
   v.Field("norm_reward", c.norm_reward, {});
+  v.Section("ppo", c.ppo);  // sections after every plain key (a TOML table's order)
+  v.Section("vae", c.vae);
 }
 
 struct VaribadRunConfig {
@@ -53,10 +53,11 @@ struct VaribadRunConfig {
   VaribadConfig varibad;
 };
 
+// One flat table: the loop's keys and VariBAD's side by side (no name is shared).
 template <class V>
 void VisitFields(VaribadRunConfig& c, V& v) {
   VisitFields(c.loop, v);
-  v.Section("varibad", c.varibad);
+  VisitFields(c.varibad, v);
 }
 
 class VaribadLearner : public OnPolicyLearner {

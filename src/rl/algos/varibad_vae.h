@@ -37,7 +37,6 @@ struct VaribadVaeConfig {
 
 template <class V>
 void VisitFields(VaribadVaeConfig& c, V& v) {
-  v.Section("encoder", c.encoder);
   v.Field("decoder_hidden", c.decoder_hidden, {.lo = 1, .hi = 4096, .min_size = 0, .max_size = 16});
   v.Field("decode_state", c.decode_state, {});
   v.Field("kl_weight", c.kl_weight, {.lo = 0, .hi = 1e6});
@@ -47,6 +46,7 @@ void VisitFields(VaribadVaeConfig& c, V& v) {
   v.Field("elbo_samples", c.elbo_samples, {.lo = 0, .hi = 1 << 20});
   v.Field("decode_samples", c.decode_samples, {.lo = 0, .hi = 1 << 20});
   v.Field("tbptt", c.tbptt, {.lo = 0, .hi = 1e9});
+  v.Section("encoder", c.encoder);
 }
 
 // The random choices of one VAE loss: ELBO indices, decode steps and the latent noise.

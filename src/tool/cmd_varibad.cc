@@ -1,0 +1,87 @@
+// apb varibad: VariBAD meta-training (rl/algos/varibad.h) on one task family: --tasks task
+// slots, each drawing a fresh training task every iteration (one BAMDP meta-episode of
+// rollout_steps steps), one shared policy and belief encoder. Presets: data/presets/varibad/
+// (`--preset cheetah-vel`), keys of [varibad]. Evaluation: the initial tasks, consecutive episodes with the belief carried
+// across them. Writes DIR/config.toml, and after every evaluation DIR/curve.csv, DIR/curve.h5
+// and DIR/policy.h5 (the policy networks; the encoder and normalisers are in the checkpoint).
+#include <memory>
+#include <string>
+
+#include "common/error.h"
+#include "rl/algos/varibad.h"
+#include "sim/model.h"
+#include "sim/registry.h"
+#include "tool/commands.h"
+#include "tool/preset.h"
+#include "tool/run_flags.h"
+#include "tool/run_output.h"
+
+namespace apb::tool {
+namespace {
+
+struct VaribadFlags {
+  std::string preset, family, out;
+  int tasks = 16;
+  RunFlags run;
+};
+
+constexpr uint64_t kTaskSamplerStream = 0x7a5c'7ab0;
+
+// A bare experiment name is a file of data/presets/varibad/ (apart from the APB presets of
+// data/presets/, whose sections are other commands').
+std::string PresetPath(const std::string& name) {
+  const bool path = name.find('/') != std::string::npos ||
+                    (name.size() > 5 && name.ends_with(".toml"));
+  return name.empty() || path ? name : sim::DataDir() + "/presets/varibad/" + name + ".toml";
+}
+
+void Run(const VaribadFlags& f, CLI::App* cmd) {
+  rl::VaribadRunConfig config;
+  config.loop.family = "cheetah-vel";
+  config.loop.envs_per_learner = 1;
+  config.loop.rollout_steps = 400;  // two 200-step episodes of one task
+  config.loop.resample_tasks = true;
+  config.loop.steps = 400 * 100;
+  config.loop.eval_every = 400 * 25;
+  config.loop.eval_episodes = 2;
+  {
+    Preset preset = Preset::LoadWithOverrides(PresetPath(f.preset), f.run.sets, "varibad");
+    ApplyPreset(preset, &config, "varibad");
+    preset.CheckAllKeysUsed();
+  }
+  auto given = [&](const char* flag) { return cmd->count(flag) > 0; };
+  if (given("--family")) config.loop.family = f.family;
+  if (given("--steps")) config.loop.steps = f.run.steps;
+  if (given("--seed")) config.loop.seed = f.run.seed;
+  if (given("--eval-every")) config.loop.eval_every = f.run.eval_every;
+  if (given("--eval-episodes")) config.loop.eval_episodes = f.run.eval_episodes;
+  if (given("--threads")) config.loop.num_threads = f.run.threads;
+  if (given("--batch")) config.varibad.vae.batch = f.run.batch;
+  if (given("--start-steps")) throw Error("--start-steps: apb varibad has no random phase");
+  if (f.tasks < 1 || f.tasks > 4096)
+    throw Error("--tasks " + std::to_string(f.tasks) + ": must be in [1, 4096]");
+  if (given("--tasks") || config.loop.params.size() <= 1) {
+    Rng rng(config.loop.seed, kTaskSamplerStream);
+    config.loop.params = sim::GetFamily(config.loop.family).SampleTrainParams(f.tasks, rng);
+  }
+  ValidateFields(config, "apb varibad");
+  const std::unique_ptr<rl::OnPolicyLoop> loop = rl::MakeVaribadLoop(config);
+  RunWithOutput(*loop, RunOutput::For(RunDirectory(f.out, f.run), "varibad", config), f.run);
+}
+
+}  // namespace
+
+void RegisterVaribad(CLI::App& app) {
+  auto f = std::make_shared<VaribadFlags>();
+  CLI::App* cmd = app.add_subcommand("varibad", "VariBAD meta-training (belief VAE + PPO)");
+  cmd->add_option("--preset", f->preset,
+                  "experiment (data/presets/varibad: cheetah-vel, cheetah-dir, ant-dir, ant-goal, "
+                  "walker-rand-params, hopper-rand-params) or TOML file; keys of [varibad]");
+  cmd->add_option("--family", f->family, "task family (default cheetah-vel)");
+  cmd->add_option("--tasks", f->tasks, "task slots, fresh training tasks every iteration (16)");
+  AddRunFlags(cmd, "task slot", &f->run);
+  cmd->add_option("--out", f->out, "output directory (required unless --resume)");
+  cmd->callback([f, cmd] { Run(*f, cmd); });
+}
+
+}  // namespace apb::tool
