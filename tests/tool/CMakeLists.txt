@@ -3,6 +3,8 @@ foreach(cmd td3 sac)
   add_test(NAME tool_resume_${cmd}_test
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume_test.sh $<TARGET_FILE:apb> ${cmd})
 endforeach()
+add_test(NAME tool_resume_varibad_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/varibad_resume_test.sh $<TARGET_FILE:apb>)
 add_test(NAME tool_files_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/files_test.sh $<TARGET_FILE:apb>)
 add_test(NAME tool_reproduce_bookkeeping_test

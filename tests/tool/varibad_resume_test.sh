@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# apb varibad killed with SIGKILL after a checkpoint and continued with --resume ends with
+# exactly the curve and policy of the same run never stopped, at 2 and at 1 thread (the
+# pattern of resume_test.sh, whose flags apb varibad does not all take).
+#   varibad_resume_test.sh PATH_TO_APB
+set -euo pipefail
+apb="$1"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+cat > "$work/small.toml" <<TOML
+[varibad]
+family = "point-reach"
+rollout_steps = 100
+steps = 2000
+eval_every = 400
+eval_episodes = 2
+policy_hidden = [16, 16]
+buffer_trajectories = 12
+[varibad.vae]
+batch = 3
+elbo_samples = 5
+decode_samples = 5
+[varibad.vae.encoder]
+hidden = 16
+TOML
+args=(varibad --preset "$work/small.toml" --tasks 3 --checkpoint-every 400 --seed 3)
+fail() { echo "FAIL: $*"; exit 1; }
+
+"$apb" "${args[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1 || {
+  cat "$work/full.log"; fail "the uninterrupted run failed"; }
+
+start_and_kill() {
+  "$apb" "${args[@]}" --threads 2 --out "$1" > "$1.log" 2>&1 &
+  local pid=$!
+  for _ in $(seq 600); do
+    [[ -f "$1/checkpoint.h5" ]] && break
+    sleep 0.02
+  done
+  kill -KILL "$pid" 2>/dev/null || true
+  wait "$pid" 2>/dev/null || true
+  [[ -f "$1/checkpoint.h5" ]] || fail "no checkpoint was written in $1"
+  if cmp -s "$work/full/curve.csv" "$1/curve.csv"; then
+    fail "the run finished before it could be killed; nothing was tested"
+  fi
+}
+
+same_as_full() {
+  grep -q "resumed from" "$1.resumed.log" || fail "resume in $1 did not load the checkpoint"
+  cmp "$work/full/curve.csv" "$1/curve.csv" || {
+    diff "$work/full/curve.csv" "$1/curve.csv" | head; fail "curves differ in $1"; }
+  cmp "$work/full/policy.h5" "$1/policy.h5" > /dev/null ||
+    /usr/bin/python3 - "$work/full/policy.h5" "$1/policy.h5" <<'PY'
+import sys
+import h5py
+import numpy as np
+a, b = (h5py.File(p, "r") for p in sys.argv[1:3])
+names = []
+a.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
+assert names, "no datasets in the policy file"
+for n in names:
+    if not np.array_equal(a[n][()], b[n][()]):
+        sys.exit(f"FAIL: policy dataset {n} differs in {sys.argv[2]}")
+PY
+}
+
+start_and_kill "$work/a"
+"$apb" varibad --resume "$work/a" > "$work/a.resumed.log" 2>&1 || {
+  cat "$work/a.resumed.log"; fail "resume of $work/a failed"; }
+same_as_full "$work/a"
+
+start_and_kill "$work/b"
+"$apb" "${args[@]}" --threads 1 --resume "$work/b" > "$work/b.resumed.log" 2>&1 || {
+  cat "$work/b.resumed.log"; fail "resume of $work/b at 1 thread failed"; }
+same_as_full "$work/b"
+echo "varibad_resume_test: passed"
