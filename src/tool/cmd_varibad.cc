@@ -44,6 +44,7 @@ void Run(const VaribadFlags& f, CLI::App* cmd) {
   config.loop.steps = 400 * 100;
   config.loop.eval_every = 400 * 25;
   config.loop.eval_episodes = 2;
+  config.varibad.buffer_trajectories = 1000;  // the presets' reduction (10 000 x 400 steps: 0.75 GB)
   {
     Preset preset = Preset::LoadWithOverrides(PresetPath(f.preset), f.run.sets, "varibad");
     ApplyPreset(preset, &config, "varibad");
