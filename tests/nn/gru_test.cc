@@ -30,7 +30,8 @@ std::vector<float> Fill(int64_t n, double (*f)(int64_t)) {
   return v;
 }
 
-// The case of tests/nn/gru_reference.py: numbers from PyTorch 2's nn.GRUCell in double.
+// The case of tests/nn/gru_reference.py: numbers printed once by Debian's PyTorch 1.13
+// nn.GRUCell in double and pasted here.
 TEST(Gru, MatchesPyTorchGruCellAndItsGradients) {
   constexpr int64_t kIn = 2, kH = 3, kB = 2, kT = 3;
   Net net(kIn, kH);
