@@ -53,6 +53,7 @@ int main(int argc, char** argv) {
   apb::tool::RegisterCollect(app);
   apb::tool::RegisterExport(app);
   apb::tool::RegisterBc(app);
+  apb::tool::RegisterVaribad(app);
   apb::tool::RecordInvocation({argv + 1, argv + argc});
   try {
     const std::string command = argc > 1 ? argv[1] : "";
