@@ -4,6 +4,7 @@ add_library(apb_nn STATIC
   affine.cc
   apb_policy.cc
   concat.cc
+  context_encoder.cc
   diag_gaussian.cc
   flat_ops.cc
   gaussian_head.cc
@@ -17,6 +18,7 @@ add_library(apb_nn STATIC
   lr_schedule.cc
   mlp.cc
   params.cc
+  product_of_gaussians.cc
   sgd.cc
   stacked_affine.cc
   tanh_gaussian.cc

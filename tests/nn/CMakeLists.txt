@@ -4,3 +4,4 @@ foreach(t activation adam affine apb_policy concat diag_gaussian flat_ops gaussi
           stacked_affine tanh_gaussian twin_critic)
   apb_add_test(nn_${t}_test SOURCES ${t}_test.cc LIBS apb_nn)
 endforeach()
+apb_add_test(nn_context_encoder_test SOURCES context_encoder_test.cc LIBS apb_nn)
