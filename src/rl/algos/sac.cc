@@ -24,8 +24,9 @@ Rng LearnerStream(uint64_t seed, Stream purpose, int learner) {
 
 // ---- the networks ----
 
-SacNetworks::SacNetworks(const SacConfig& c, const LearnerDims& d)
-    : actor(actor_params, "actor", d.num_learners, MlpDims(d.obs_dim, c.hidden, 2 * d.act_dim),
+SacNetworks::SacNetworks(const SacConfig& c, const LearnerDims& d,
+                         const std::vector<int64_t>& actor_hidden)
+    : actor(actor_params, "actor", d.num_learners, MlpDims(d.obs_dim, actor_hidden, 2 * d.act_dim),
             nn::Activation::kRelu, nn::Activation::kNone, actor_params.AddGroup("actor")),
       critic({d.num_learners, d.obs_dim, d.act_dim, c.hidden}),
       critic_target({d.num_learners, d.obs_dim, d.act_dim, c.hidden}) {
@@ -57,11 +58,14 @@ SacNetworks::SacNetworks(const SacConfig& c, const LearnerDims& d)
   alpha_adam = std::make_unique<nn::Adam>(alpha_params, AdamWithLr(c.alpha_lr));
 }
 
-SacLearner::SacLearner(const SacConfig& config, const LearnerDims& dims)
-    : config_(config), dims_(dims), head_(dims.act_dim),
+SacLearner::SacLearner(const SacConfig& config, const LearnerDims& dims,
+                       const SacOptions& options)
+    : config_(config), dims_(dims), options_(options),
+      actor_hidden_(options.actor_hidden.empty() ? config.hidden : options.actor_hidden),
+      head_(dims.act_dim),
       batch_(dims.num_learners, config.batch_size, dims.obs_dim, dims.act_dim) {
   ValidateFields(config_, "sac");
-  nets_ = std::make_unique<SacNetworks>(config_, dims_);
+  nets_ = std::make_unique<SacNetworks>(config_, dims_, actor_hidden_);
   for (int k = 0; k < dims_.num_learners; ++k) {
     sample_rng_.push_back(LearnerStream(dims_.seed, kSample, k));
     target_rng_.push_back(LearnerStream(dims_.seed, kTargetAction, k));
@@ -134,12 +138,19 @@ double SacLearner::Update(const MultiTaskReplay& replay) {
   LapTimer timer;
   replay.SampleStacked(sample_rng_, &batch_);
   timer.Lap(&timing_.sample);
+  return UpdateFromBatch(batch_);
+}
+
+double SacLearner::UpdateFromBatch(const StackedBatch& batch, nn::MatrixView* d_obs) {
+  APB_CHECK(batch.num_tasks == dims_.num_learners && batch.batch == config_.batch_size &&
+            batch.obs_dim == dims_.obs_dim && batch.act_dim == dims_.act_dim);
+  LapTimer timer;
   ++num_updates_;
-  const double critic_loss = CriticStep(batch_);
+  const double critic_loss = CriticStep(batch, d_obs);
   timer.Lap(&timing_.critic);
-  ActorAndValueStep(batch_);
+  ActorAndValueStep(batch);
   timer.Lap(&timing_.actor);
-  if (config_.learn_alpha) AlphaStep(batch_);
+  if (config_.learn_alpha) AlphaStep(batch);
   timer.Lap(&timing_.alpha);
   if (nets_->value) {
     nn::PolyakUpdate(nets_->value_params, config_.tau, nets_->value_target_params);
@@ -153,7 +164,7 @@ double SacLearner::Update(const MultiTaskReplay& replay) {
 // y = scale r + γ (1 - terminated) (min Q'(s', a') - α log π(a'|s')), a' ~ π(s');
 // with a V network y = scale r + γ (1 - terminated) V'(s'). Loss of learner k: mse(Q1, y) +
 // mse(Q2, y) over its rows.
-double SacLearner::CriticStep(const StackedBatch& batch) {
+double SacLearner::CriticStep(const StackedBatch& batch, nn::MatrixView* d_obs) {
   SacNetworks& n = *nets_;
   const int64_t b = batch.batch, rows = batch.rows();
   const nn::ConstMatrixView obs{batch.obs.data(), rows, dims_.obs_dim};
@@ -190,8 +201,16 @@ double SacLearner::CriticStep(const StackedBatch& batch) {
     loss += static_cast<double>(e1) * e1 + static_cast<double>(e2) * e2;
   }
   n.critic.params().ZeroGrad();
+  // asking for the action gradient makes the critics keep their whole input gradient
+  nn::MatrixView d_action = nn::View(d_action_);
   n.critic.Backward(nn::View(d_q1_), nn::View(d_q2_), b, /*param_grads=*/true, critic_cache_,
-                    nullptr);
+                    d_obs != nullptr ? &d_action : nullptr);
+  if (d_obs != nullptr) {
+    nn::CheckShape("SacLearner d_obs", *d_obs, rows, dims_.obs_dim);
+    for (int64_t r = 0; r < rows; ++r)
+      for (int64_t c = 0; c < dims_.obs_dim; ++c)
+        d_obs->Row(r)[c] = critic_cache_.d_obs_act[0](r, c) + critic_cache_.d_obs_act[1](r, c);
+  }
   n.critic_adam->Step(n.critic.params());
   return loss / rows;  // the mean over learners of each learner's loss
 }
@@ -221,7 +240,11 @@ void SacLearner::ActorAndValueStep(const StackedBatch& batch) {
   n.critic.Backward(nn::View(d_q1_), nn::View(d_q2_), b, /*param_grads=*/false, critic_cache_,
                     &d_action);
   const nn::ConstMatrixView out = n.actor.Output(actor_cache_, rows);
-  head_.Backward(out, d_action, nn::View(d_log_prob_), {}, head_cache_, nn::View(d_out_));
+  const float per_element = 1.0f / static_cast<float>(b * dims_.act_dim);
+  const nn::TanhGaussianRegularizer reg{
+      static_cast<float>(options_.policy_mean_reg) * per_element,
+      static_cast<float>(options_.policy_log_std_reg) * per_element};
+  head_.Backward(out, d_action, nn::View(d_log_prob_), reg, head_cache_, nn::View(d_out_));
   n.actor_params.ZeroGrad();
   n.actor.Backward(obs, nn::View(d_out_), b, actor_cache_, 1.0f, /*param_grads=*/true, nullptr);
   n.actor_adam->Step(n.actor_params);
@@ -305,7 +328,7 @@ void SacLearner::SavePolicy(const std::string& path, const std::string& family,
                             const std::vector<double>& params) const {
   SaveLearnerPolicy(path, nets_->actor_params,
                     {"sac-tanh-gaussian", dims_.num_learners, dims_.obs_dim, dims_.act_dim,
-                     config_.hidden, family, params});
+                     actor_hidden_, family, params});
 }
 
 std::unique_ptr<OffPolicyLoop> MakeSacLoop(const SacRunConfig& config) {

@@ -68,6 +68,16 @@ void VisitFields(SacRunConfig& c, V& v) {
   v.Section("sac", c.sac);
 }
 
+// What a learner built on this one (PEARL, rl/algos/pearl.h) sets beyond `apb sac`'s keys;
+// the defaults are `apb sac`'s SAC.
+struct SacOptions {
+  std::vector<int64_t> actor_hidden;  // empty: SacConfig::hidden
+  // weights on the means (over a learner's rows and the action dimensions) of the pre-squash
+  // mean^2 and log_std^2 in the actor loss (PEARL: 1e-3 each)
+  double policy_mean_reg = 0.0;
+  double policy_log_std_reg = 0.0;
+};
+
 // Wall time spent in each stage of Update, summed over all updates so far.
 struct SacTiming {
   double sample = 0, critic = 0, actor = 0, alpha = 0, polyak = 0;
@@ -76,7 +86,8 @@ struct SacTiming {
 
 // The networks of num_learners SAC learners, each learner's part one task of every network.
 struct SacNetworks {
-  SacNetworks(const SacConfig& config, const LearnerDims& dims);
+  SacNetworks(const SacConfig& config, const LearnerDims& dims,
+              const std::vector<int64_t>& actor_hidden);
   SacNetworks(const SacNetworks&) = delete;
   SacNetworks& operator=(const SacNetworks&) = delete;
 
@@ -92,7 +103,7 @@ struct SacNetworks {
 
 class SacLearner : public OffPolicyLearner {
  public:
-  SacLearner(const SacConfig& config, const LearnerDims& dims);
+  SacLearner(const SacConfig& config, const LearnerDims& dims, const SacOptions& options = {});
   ~SacLearner() override;
 
   // Training actions are samples of π (streams: the loop's exploration streams).
@@ -101,6 +112,11 @@ class SacLearner : public OffPolicyLearner {
   void Act(nn::ConstMatrixView obs, int64_t rows_per_learner, ActionMode mode,
            std::span<Rng> rngs, nn::MatrixView actions) override;
   double Update(const MultiTaskReplay& replay) override;
+  // The same update from a batch the caller prepared (batch.num_tasks == num_learners,
+  // batch.batch == batch_size; PEARL: the observations with each task's z appended). d_obs
+  // (rows x obs_dim; null: skip) is OVERWRITTEN with the gradient of the critic loss w.r.t.
+  // the critics' observation input (PEARL trains its encoder with the z columns).
+  double UpdateFromBatch(const StackedBatch& batch, nn::MatrixView* d_obs = nullptr);
   void Save(h5::File& f, const std::string& group) const override;
   void Load(const h5::File& f, const std::string& group) override;
   void SavePolicy(const std::string& path, const std::string& family,
@@ -109,6 +125,7 @@ class SacLearner : public OffPolicyLearner {
   std::string LearningStages() const override;
 
   const SacConfig& config() const { return config_; }
+  const std::vector<int64_t>& actor_hidden() const { return actor_hidden_; }
   double alpha(int learner) const;
   int64_t num_updates() const { return num_updates_; }
   SacNetworks& networks() { return *nets_; }
@@ -116,12 +133,14 @@ class SacLearner : public OffPolicyLearner {
  private:
   void ActorForward(nn::ConstMatrixView obs, int64_t rows_per_learner, std::span<Rng> streams,
                     bool sample, nn::MlpCache& mlp_cache, nn::TanhGaussianCache& head_cache);
-  double CriticStep(const StackedBatch& batch);
+  double CriticStep(const StackedBatch& batch, nn::MatrixView* d_obs);
   void ActorAndValueStep(const StackedBatch& batch);
   void AlphaStep(const StackedBatch& batch);
 
   SacConfig config_;
   LearnerDims dims_;
+  SacOptions options_;
+  std::vector<int64_t> actor_hidden_;
   std::unique_ptr<SacNetworks> nets_;
   nn::TanhGaussian head_;
   std::vector<Rng> sample_rng_, target_rng_, actor_rng_;  // (num_learners) each
