@@ -1,0 +1,335 @@
+#include "rl/algos/pearl_loop.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+
+#include <oneapi/tbb/global_control.h>
+
+#include "common/atomic_file.h"
+#include "common/error.h"
+#include "rl/checkpoint_io.h"
+#include "rl/sim_state_file.h"
+#include "sim/model.h"
+
+namespace apb::rl {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr uint64_t kExploreStream = 0x9ea1'e000;
+constexpr uint64_t kTaskStream = 0x9ea1'7a50;
+constexpr uint64_t kEvalSeedSalt = 0x5eed'9ea1'0000'0001ULL;
+constexpr const char* kFormat = "apb-pearl-checkpoint";
+constexpr int64_t kFormatVersion = 1;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+std::span<float> Flat(nn::RowMatrix& m) { return {m.data(), static_cast<size_t>(m.size())}; }
+
+// (obs_dim, act_dim) of a family.
+std::pair<int, int> FamilyDims(const std::string& name) {
+  const sim::TaskFamily& family = sim::GetFamily(name);
+  const sim::ModelPtr model = sim::LoadBundledModel(family.ModelName());
+  return {family.ObsDim(*model), model->nu};
+}
+
+}  // namespace
+
+void PearlLoopConfig::Validate() const {
+  ValidateFields(*this, "pearl run");
+  if (!test_family.empty()) sim::GetFamily(test_family);  // names the unknown family
+}
+
+void PearlRunConfig::Validate() const {
+  loop.Validate();
+  ValidateFields(pearl, "pearl");
+  ValidateFields(sac, "sac");
+}
+
+PearlLoop::PearlLoop(const PearlRunConfig& config)
+    : config_(config), task_rng_(config.loop.seed, kTaskStream) {
+  config_.Validate();
+  const PearlLoopConfig& c = config_.loop;
+  const std::string test_family = c.test_family.empty() ? c.family : c.test_family;
+  test_params_ = c.test_params.empty() ? sim::GetFamily(test_family).OodParams() : c.test_params;
+  const auto [ds, da] = FamilyDims(c.family);
+  if (FamilyDims(test_family) != std::pair{ds, da})
+    throw Error("pearl run: test_family " + test_family + " has other observation or action "
+                "widths than " + c.family);
+  const int tasks = static_cast<int>(c.params.size());
+  learner_ = std::make_unique<PearlLearner>(config_.pearl, config_.sac,
+                                            PearlDims{ds, da, tasks, c.seed});
+  const int n = std::min(c.tasks_per_iteration, tasks);
+  const sim::SimOptions options{.never_terminate = c.never_terminate};
+  sim_params_.assign(c.params.begin(), c.params.begin() + n);
+  sim_ = std::make_unique<sim::BatchSim>(sim::BatchSimConfig{.family = c.family,
+                                                             .params = sim_params_,
+                                                             .seed = c.seed,
+                                                             .num_threads = c.num_threads,
+                                                             .options = options});
+  evaluator_ = std::make_unique<Evaluator>(
+      test_family, test_params_,
+      EvalProtocol{.episodes = c.eval_episodes, .mode = ActionMode::kDeterministic,
+                   .carry_context = true},
+      c.seed ^ kEvalSeedSalt, c.num_threads, options);
+  rl_ = std::make_unique<MultiTaskReplay>(tasks, c.buffer_size, ds, da);
+  // whole episodes: a phase may overrun its budget by up to one episode
+  encoder_capacity_ =
+      std::max(c.initial_steps, c.prior_steps + c.posterior_steps) + sim_->horizon();
+  enc_ = std::make_unique<MultiTaskReplay>(tasks, encoder_capacity_, ds, da);
+  for (int e = 0; e < n; ++e) explore_rng_.emplace_back(c.seed, kExploreStream + e);
+  obs_.setZero(n, ds);
+  actions_.setZero(n, da);
+}
+
+PearlLoop::~PearlLoop() = default;
+
+void PearlLoop::ClearEncoderBuffer(int task) {
+  enc_->mutable_task(task) = ReplayBuffer(encoder_capacity_, sim_->obs_dim(), sim_->act_dim());
+}
+
+void PearlLoop::Collect(const std::vector<int>& tasks, int64_t steps, bool posterior,
+                        bool into_encoder) {
+  if (steps == 0 || tasks.empty()) return;
+  const int n = sim_->num_envs(), m = static_cast<int>(tasks.size()), ds = sim_->obs_dim(),
+            da = sim_->act_dim();
+  APB_CHECK(m <= n);
+  std::vector<double> params(n, config_.loop.params[tasks[0]]);  // idle envs repeat task 0
+  for (int e = 0; e < m; ++e) params[e] = config_.loop.params[tasks[e]];
+  if (params != sim_params_) {
+    sim_->SetParams(params);
+    sim_params_ = params;
+  }
+  sim_->Reset();
+  for (int e = 0; e < n; ++e) learner_->SetPriorZ(e, n);
+  std::vector<int64_t> count(m, 0);
+  int active = m;
+  std::vector<uint8_t> on(m, 1);
+  while (active > 0) {
+    std::copy(sim_->obs().begin(), sim_->obs().end(), obs_.data());
+    learner_->Explore(nn::View(obs_), explore_rng_, nn::View(actions_));
+    const auto t0 = Clock::now();
+    sim_->Step(Flat(actions_), n, da);
+    sim_seconds_ += Seconds(t0);
+    for (int e = 0; e < m; ++e) {
+      if (!on[e]) continue;
+      const bool term = sim_->terminated()[e], trunc = sim_->truncated()[e];
+      const float* next = ((term || trunc) ? sim_->final_obs() : sim_->obs()).data() +
+                          static_cast<size_t>(e) * ds;
+      const std::span<const float> o(obs_.data() + static_cast<size_t>(e) * ds, ds);
+      const std::span<const float> a(actions_.data() + static_cast<size_t>(e) * da, da);
+      const std::span<const float> no(next, ds);
+      rl_->mutable_task(tasks[e]).Add(o, a, sim_->rewards()[e], no, term, trunc);
+      if (into_encoder) enc_->mutable_task(tasks[e]).Add(o, a, sim_->rewards()[e], no, term, trunc);
+      ++count[e];
+      ++env_steps_;
+      if (!(term || trunc)) continue;
+      if (count[e] >= steps) {
+        on[e] = 0;
+        --active;
+      } else if (posterior) {
+        learner_->SetPosteriorZ(e, n, enc_->task(tasks[e]));
+      } else {
+        learner_->SetPriorZ(e, n);
+      }
+    }
+  }
+}
+
+void PearlLoop::Iterate() {
+  const PearlLoopConfig& c = config_.loop;
+  const int tasks = static_cast<int>(c.params.size()), n = sim_->num_envs();
+  if (iteration_ == 0) {
+    for (int t0 = 0; t0 < tasks; t0 += n) {
+      std::vector<int> group;
+      for (int t = t0; t < std::min(tasks, t0 + n); ++t) group.push_back(t);
+      Collect(group, c.initial_steps, false, true);
+    }
+  }
+  // n distinct tasks (partial Fisher-Yates), so that they can share the lockstep batch
+  std::vector<int> order(tasks);
+  for (int t = 0; t < tasks; ++t) order[t] = t;
+  for (int i = 0; i < n; ++i)
+    std::swap(order[i], order[i + static_cast<int>(task_rng_.Below(tasks - i))]);
+  const std::vector<int> chosen(order.begin(), order.begin() + n);
+  for (int t : chosen) ClearEncoderBuffer(t);
+  Collect(chosen, c.prior_steps, false, true);
+  Collect(chosen, c.posterior_steps, true, true);
+  Collect(chosen, c.extra_posterior_steps, true, false);
+  for (int64_t s = 0; s < c.train_steps; ++s) {
+    last_loss_ = learner_->Update(*rl_, *enc_);
+    ++updates_;
+  }
+  ++iteration_;
+}
+
+EvalPoint PearlLoop::Evaluate() {
+  const EvalPoint all = evaluator_->Run(*learner_, env_steps_);
+  const std::vector<double>& r = evaluator_->episode_returns();
+  const size_t k = config_.loop.eval_episodes;
+  EvalPoint last{env_steps_, {}};
+  for (size_t t = 0; t < all.returns.size(); ++t) last.returns.push_back(r[t * k + k - 1]);
+  eval_returns_.push_back(r);
+  return last;
+}
+
+void PearlLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
+                    const std::function<void(const EvalPoint&)>& on_eval,
+                    double progress_seconds) {
+  std::optional<tbb::global_control> thread_limit;
+  if (config_.loop.num_threads > 0)
+    thread_limit.emplace(tbb::global_control::max_allowed_parallelism, config_.loop.num_threads);
+  const auto t0 = Clock::now();
+  auto last_report = t0;
+  const int64_t it0 = iteration_, env0 = env_steps_, up0 = updates_;
+  auto report = [&] {
+    const double secs = std::max(Seconds(t0), 1e-9);
+    const RunProgress p{iteration_, config_.loop.iterations, secs,
+                        (iteration_ - it0) / secs, (env_steps_ - env0) / secs,
+                        (updates_ - up0) / secs, last_loss_,
+                        curve_.empty() ? nullptr : &curve_.back()};
+    if (on_progress) on_progress(p);
+  };
+  auto evaluate = [&] {
+    const auto start = Clock::now();
+    curve_.push_back(Evaluate());
+    eval_seconds_ += Seconds(start);
+    if (on_eval) on_eval(curve_.back());
+  };
+  if (iteration_ == 0 && curve_.empty()) evaluate();
+  while (iteration_ < config_.loop.iterations) {
+    Iterate();
+    if (iteration_ % config_.loop.eval_every == 0 || iteration_ == config_.loop.iterations)
+      evaluate();
+    if (checkpoint_every_ > 0 && iteration_ % checkpoint_every_ == 0 && checkpoint_hook_)
+      checkpoint_hook_();
+    if (Seconds(last_report) >= progress_seconds) {
+      last_report = Clock::now();
+      report();
+    }
+  }
+  if (checkpoint_every_ > 0 && iteration_ > it0 && iteration_ % checkpoint_every_ != 0 &&
+      checkpoint_hook_)
+    checkpoint_hook_();
+  report();
+}
+
+// ---- files ----
+// Checkpoint (format "apb-pearl-checkpoint"; header attributes as every loop's):
+//   loop/{iteration,env_steps,updates,last_loss} (1); loop/explore_rng (n x 4);
+//   loop/task_rng (4); loop/sim_params (n); loop/curve_*; loop/eval_returns (m x tests*k)
+//   sim/, eval/, replay/, encoder_replay/, learner/ as their components write them.
+
+void PearlLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
+  WriteAtomically(path, [&](const std::string& tmp) {
+    h5::File f = h5::File::Create(tmp);
+    WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
+    WriteVector(f, "loop/iteration", std::vector<int64_t>{iteration_});
+    WriteVector(f, "loop/env_steps", std::vector<int64_t>{env_steps_});
+    WriteVector(f, "loop/updates", std::vector<int64_t>{updates_});
+    WriteVector(f, "loop/last_loss", std::vector<double>{last_loss_});
+    WriteVector(f, "loop/explore_rng", PackStates(explore_rng_), {explore_rng_.size(), 4});
+    WriteVector(f, "loop/task_rng", PackStates(std::span<const Rng>(&task_rng_, 1)));
+    WriteVector(f, "loop/sim_params", sim_params_);
+    WriteCurve(f, "loop", curve_, test_params_.size());
+    std::vector<double> returns;
+    for (const auto& r : eval_returns_) returns.insert(returns.end(), r.begin(), r.end());
+    WriteVector(f, "loop/eval_returns", returns,
+                {eval_returns_.size(), test_params_.size() * config_.loop.eval_episodes});
+    WriteSimState(f, "sim", sim_->SaveState());
+    evaluator_->Save(f, "eval");
+    rl_->Save(f, "replay");
+    enc_->Save(f, "encoder_replay");
+    learner_->Save(f, "learner");
+    f.Close();
+  });
+}
+
+void PearlLoop::LoadCheckpoint(const std::string& path, const RunDescription& run) {
+  if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
+  const h5::File f = h5::File::OpenReadOnly(path);
+  if (f.ReadStringAttribute("/", "format") != kFormat) f.Fail("/", "not a pearl run checkpoint");
+  if (f.ReadIntAttribute("/", "format_version") != kFormatVersion)
+    f.Fail("/", "format_version differs from this build's " + std::to_string(kFormatVersion));
+  if (f.ReadStringAttribute("/", "identity") != run.identity)
+    f.Fail("/", "written by a different run configuration");
+  const int64_t iteration = ReadVector<int64_t>(f, "loop/iteration", {1})[0];
+  const int64_t env_steps = ReadVector<int64_t>(f, "loop/env_steps", {1})[0];
+  const int64_t updates = ReadVector<int64_t>(f, "loop/updates", {1})[0];
+  if (iteration < 0 || env_steps < 0 || updates < 0)
+    f.Fail("loop/iteration", "negative counters (corrupt data)");
+  if (iteration > config_.loop.iterations)
+    f.Fail("loop/iteration", "the checkpoint is at iteration " + std::to_string(iteration) +
+                                 ", past this run's budget of " +
+                                 std::to_string(config_.loop.iterations));
+  const double last_loss = ReadVector<double>(f, "loop/last_loss", {1})[0];
+  const hsize_t n = explore_rng_.size(), tests = test_params_.size();
+  const auto explore = ReadVector<uint64_t>(f, "loop/explore_rng", {n, 4});
+  const auto task_rng = ReadVector<uint64_t>(f, "loop/task_rng", {4});
+  auto sim_params = ReadVector<double>(f, "loop/sim_params", {n});
+  std::vector<EvalPoint> curve = ReadCurve(f, "loop", tests);
+  const hsize_t per_eval = tests * config_.loop.eval_episodes;
+  const auto returns = ReadVector<double>(f, "loop/eval_returns", {curve.size(), per_eval});
+  const sim::BatchSimState sim_state = ReadSimState(f, "sim", *sim_);
+  learner_->Load(f, "learner");
+  rl_->Load(f, "replay");
+  enc_->Load(f, "encoder_replay");
+  evaluator_->Load(f, "eval");
+  if (sim_params != sim_params_) {  // the tasks' models, before the raw state
+    sim_->SetParams(sim_params);
+    sim_params_ = std::move(sim_params);
+  }
+  sim_->RestoreState(sim_state);
+  UnpackStates(explore, explore_rng_);
+  UnpackStates(task_rng, std::span<Rng>(&task_rng_, 1));
+  iteration_ = iteration;
+  env_steps_ = env_steps;
+  updates_ = updates;
+  last_loss_ = last_loss;
+  curve_ = std::move(curve);
+  eval_returns_.clear();
+  for (size_t i = 0; i < curve_.size(); ++i)
+    eval_returns_.emplace_back(returns.begin() + i * per_eval, returns.begin() + (i + 1) * per_eval);
+}
+
+void PearlLoop::SavePolicy(const std::string& path) const {
+  learner_->SavePolicy(path, config_.loop.family, config_.loop.params);
+}
+
+void PearlLoop::WriteFinalFiles(const std::string& dir) const {
+  const int k = config_.loop.eval_episodes;
+  const std::string test_family =
+      config_.loop.test_family.empty() ? config_.loop.family : config_.loop.test_family;
+  const int horizon = sim::GetFamily(test_family).Horizon();
+  WriteAtomically(dir + "/adaptation.csv", [&](const std::string& tmp) {
+    std::ofstream out(tmp);
+    // test_steps: env steps on the test task at the episode's end, at the family's horizon
+    out << "train_env_steps,test_param,episode,test_steps,return\n";
+    for (size_t i = 0; i < curve_.size(); ++i)
+      for (size_t t = 0; t < test_params_.size(); ++t)
+        for (int e = 0; e < k; ++e) {
+          char line[160];
+          std::snprintf(line, sizeof line, "%lld,%.6g,%d,%lld,%.6f\n",
+                        static_cast<long long>(curve_[i].step), test_params_[t], e + 1,
+                        static_cast<long long>(e + 1) * horizon, eval_returns_[i][t * k + e]);
+          out << line;
+        }
+    if (!out.flush()) throw Error("pearl: cannot write " + tmp);
+  });
+  learner_->SaveEncoder(dir + "/encoder.h5");
+}
+
+std::string PearlLoop::TimingSummary() const {
+  char line[512];
+  std::snprintf(line, sizeof line, "simulation %.2f s, learning %.2f s (%s), evaluation %.2f s",
+                sim_seconds_, learner_->LearningSeconds(), learner_->LearningStages().c_str(),
+                eval_seconds_);
+  return line;
+}
+
+}  // namespace apb::rl
