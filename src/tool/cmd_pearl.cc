@@ -1,0 +1,88 @@
+// apb pearl: PEARL meta-training (rl/algos/pearl_loop.h) on a family's task distribution, its
+// meta-test on the test tasks (the OOD task) every eval_every iterations, with the progress
+// line, DIR/config.toml, curves, checkpoints and --resume of every training command. The
+// curve's x-axis is training env steps, its value the last test episode's return (oyster's
+// metric); DIR/adaptation.csv has every test episode's return against the env steps on the
+// test task, DIR/encoder.h5 the context encoder. Budget and checkpoints count iterations.
+#include <memory>
+#include <string>
+
+#include "common/error.h"
+#include "rl/algos/pearl_loop.h"
+#include "sim/registry.h"
+#include "tool/commands.h"
+#include "tool/preset.h"
+#include "tool/run_flags.h"
+#include "tool/run_output.h"
+
+namespace apb::tool {
+namespace {
+
+constexpr uint64_t kTaskSamplerStream = 0x9ea1'5a3d;
+
+struct PearlFlags {
+  std::string preset, out;
+  int tasks = 0;  // 0: the preset's `tasks`
+  int64_t iterations = 0;
+  uint64_t seed = 0;
+  int threads = 0;
+  RunFlags run;
+};
+
+// A bare experiment name means its PEARL preset, data/presets/pearl-<name>.toml.
+std::string PresetName(const std::string& name) {
+  const bool path = name.find('/') != std::string::npos ||
+                    (name.size() > 5 && name.substr(name.size() - 5) == ".toml");
+  return name.empty() || path || name.rfind("pearl-", 0) == 0 ? name : "pearl-" + name;
+}
+
+void Run(PearlFlags& f, CLI::App* cmd) {
+  rl::PearlRunConfig config;
+  int preset_tasks = 0;
+  {
+    Preset preset = Preset::LoadWithOverrides(PresetName(f.preset), f.run.sets, "");
+    ApplyPreset(preset, &config);
+    preset.Get("tasks", &preset_tasks);  // how many training tasks to draw
+    preset.CheckAllKeysUsed();
+  }
+  auto given = [&](const char* flag) { return cmd->count(flag) > 0; };
+  if (given("--iterations")) config.loop.iterations = f.iterations;
+  if (given("--seed")) config.loop.seed = f.seed;
+  if (given("--threads")) config.loop.num_threads = f.threads;
+  const int tasks = given("--tasks") ? f.tasks : preset_tasks;
+  if (tasks < 0 || tasks > 4096)
+    throw Error("--tasks " + std::to_string(tasks) + ": must be in [1, 4096]");
+  if (tasks > 0) {  // drawn from the family's training distribution with the run's seed
+    Rng rng(config.loop.seed, kTaskSamplerStream);
+    config.loop.params = sim::GetFamily(config.loop.family).SampleTrainParams(tasks, rng);
+  }
+  if (config.loop.test_params.empty()) {
+    const std::string& test = config.loop.test_family.empty() ? config.loop.family
+                                                              : config.loop.test_family;
+    config.loop.test_params = sim::GetFamily(test).OodParams();
+  }
+  ValidateFields(config, "apb pearl");
+  rl::PearlLoop loop(config);
+  RunWithOutput(loop, RunOutput::For(RunDirectory(f.out, f.run), "pearl", config), f.run);
+}
+
+}  // namespace
+
+void RegisterPearl(CLI::App& app) {
+  auto f = std::make_shared<PearlFlags>();
+  f->run.checkpoint_every = 10;  // iterations
+  CLI::App* cmd = app.add_subcommand("pearl", "PEARL meta-training and its meta-test on the OOD task");
+  cmd->add_option("--preset", f->preset,
+                  "experiment (data/presets/pearl-<name>.toml) or TOML file; top-level loop keys, "
+                  "[pearl], [sac], and `tasks` (training tasks drawn)");
+  cmd->add_option("--tasks", f->tasks, "training tasks drawn from the family (oyster's count or 30)");
+  cmd->add_option("--iterations", f->iterations, "meta-training iterations (the budget)");
+  cmd->add_option("--seed", f->seed, "seed of tasks, networks, data and evaluation");
+  cmd->add_option("--threads", f->threads, "worker threads (0: all cores)");
+  cmd->add_option("--set", f->run.sets, "preset override key=value (repeatable)");
+  AddOutputFlags(cmd, &f->run);
+  cmd->add_option("--out", f->out, "output directory (required unless --resume)");
+  cmd->callback([f, cmd] { Run(*f, cmd); });
+}
+
+}  // namespace apb::tool
