@@ -4,11 +4,13 @@
 // curve's x-axis is training env steps, its value the last test episode's return (oyster's
 // metric); DIR/adaptation.csv has every test episode's return against the env steps on the
 // test task, DIR/encoder.h5 the context encoder. Budget and checkpoints count iterations.
+#include <filesystem>
 #include <memory>
 #include <string>
 
 #include "common/error.h"
 #include "rl/algos/pearl_loop.h"
+#include "sim/model.h"
 #include "sim/registry.h"
 #include "tool/commands.h"
 #include "tool/preset.h"
@@ -29,18 +31,22 @@ struct PearlFlags {
   RunFlags run;
 };
 
-// A bare experiment name means its PEARL preset, data/presets/pearl-<name>.toml.
-std::string PresetName(const std::string& name) {
+// A bare experiment name means its PEARL preset, data/presets/pearl/<name>.toml.
+std::string PearlPresetPath(const std::string& name) {
   const bool path = name.find('/') != std::string::npos ||
                     (name.size() > 5 && name.substr(name.size() - 5) == ".toml");
-  return name.empty() || path || name.rfind("pearl-", 0) == 0 ? name : "pearl-" + name;
+  if (name.empty() || path) return name;
+  const std::string bundled = sim::DataDir() + "/presets/pearl/" + name + ".toml";
+  if (!std::filesystem::exists(bundled))
+    throw Error("--preset " + name + ": no PEARL preset " + bundled);
+  return bundled;
 }
 
 void Run(PearlFlags& f, CLI::App* cmd) {
   rl::PearlRunConfig config;
   int preset_tasks = 0;
   {
-    Preset preset = Preset::LoadWithOverrides(PresetName(f.preset), f.run.sets, "");
+    Preset preset = Preset::LoadWithOverrides(PearlPresetPath(f.preset), f.run.sets, "");
     ApplyPreset(preset, &config);
     preset.Get("tasks", &preset_tasks);  // how many training tasks to draw
     preset.CheckAllKeysUsed();
@@ -73,7 +79,7 @@ void RegisterPearl(CLI::App& app) {
   f->run.checkpoint_every = 10;  // iterations
   CLI::App* cmd = app.add_subcommand("pearl", "PEARL meta-training and its meta-test on the OOD task");
   cmd->add_option("--preset", f->preset,
-                  "experiment (data/presets/pearl-<name>.toml) or TOML file; top-level loop keys, "
+                  "experiment (data/presets/pearl/<name>.toml) or TOML file; top-level loop keys, "
                   "[pearl], [sac], and `tasks` (training tasks drawn)");
   cmd->add_option("--tasks", f->tasks, "training tasks drawn from the family (oyster's count or 30)");
   cmd->add_option("--iterations", f->iterations, "meta-training iterations (the budget)");

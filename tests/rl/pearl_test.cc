@@ -1,7 +1,7 @@
 // PEARL: the critic's observation gradient (SAC's d_obs) and the encoder's gradient through the
 // critic loss against finite differences of the real update, the same curve on 1 and 2 threads,
 // a checkpoint resumes bit-identically, bad configurations are refused; the two-goal
-// point-reach inference check is disabled (see there).
+// point-reach inference check runs outside ctest (too slow, see there).
 #include "rl/algos/pearl_loop.h"
 
 #include <filesystem>
@@ -203,22 +203,30 @@ TEST(PearlTest, BadConfigurationsAreRefusedByName) {
   apb::testing::ExpectErrorMentions([&] { PearlLoop l(r); }, "meta_batch");
 }
 
-// NOT PASSING YET, so disabled (run it with --gtest_also_run_disabled_tests): at this budget
-// (30 iterations, 3 000 gradient steps, 4 s) and at longer ones tried (up to 30 000 steps, reward
-// scales 5 to 100, discount 0.9, no KL) the posteriors of the two goals stay nearly equal and
-// the posterior episode is no better than the prior ones; a single goal is learnt (-9 after
-// 8 000 steps). The gradients themselves are checked above; why the encoder does not separate
-// the goals is open (issue 17).
+// Too slow for ctest (200 iterations, 40 000 gradient steps: 2-4 minutes on 2 shared cores),
+// so disabled; run it with
+//   rl_pearl_test --gtest_also_run_disabled_tests --gtest_filter='*Infers*'
+// With prior z the policy heads for one goal; after the two prior-z episodes the posterior of
+// their transitions must find the other one too (seed 1: about -13 on both goals, against
+// -29 with the prior on the goal the prior policy misses). It learns late: at 40 iterations
+// (8 000 steps) the two goals' posteriors are still nearly equal.
 TEST(PearlTest, DISABLED_InfersTheGoalFromContext) {
-  PearlLoop loop(TwoGoals(1, 0));
+  PearlRunConfig config = TwoGoals(1, 0);
+  config.loop.iterations = 200;
+  config.loop.train_steps = 200;
+  config.loop.eval_every = 200;
+  config.sac.reward_scale = 10.0;  // point-reach's rewards are small: -0.5 per step at the start
+  PearlLoop loop(config);
   loop.Run(nullptr);
   const std::vector<double>& r = loop.eval_episode_returns().back();  // (2 goals x 3 episodes)
+  double prior = 0.0, posterior = 0.0;
   for (int goal = 0; goal < 2; ++goal) {
-    const double prior = r[goal * 3], posterior = r[goal * 3 + 2];
     // doing nothing scores about -25 on point-reach; the goals are 0.71 apart
-    EXPECT_GT(posterior, -16.0) << "goal " << goal;
-    EXPECT_GT(posterior, prior + 1.0) << "goal " << goal;
+    EXPECT_GT(r[goal * 3 + 2], -16.0) << "goal " << goal;
+    prior += (r[goal * 3] + r[goal * 3 + 1]) / 4;
+    posterior += r[goal * 3 + 2] / 2;
   }
+  EXPECT_GT(posterior, prior + 4.0);
 }
 
 }  // namespace

@@ -13,3 +13,6 @@ add_test(NAME tool_reproduce_test
 add_test(NAME tool_version_test COMMAND apb --version)
 set_tests_properties(tool_version_test PROPERTIES PASS_REGULAR_EXPRESSION
   "^apb [0-9.]+\ncpu: [^\n]+\ngemm: (avx512 8x32|avx2 6x16|eigen)\n")
+apb_add_test(tool_pearl_preset_test SOURCES pearl_preset_test.cc LIBS apb_tool)
+add_test(NAME tool_pearl_resume_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pearl_resume_test.sh $<TARGET_FILE:apb>)

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# apb pearl killed with SIGKILL after a checkpoint and continued with `apb pearl --resume DIR`
+# ends with exactly the curve, the adaptation file and the policy of the run never stopped.
+#   pearl_resume_test.sh PATH_TO_APB
+set -euo pipefail
+apb="$1"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+cat > "$work/small.toml" <<'TOML'
+family = "point-reach"
+params = [0.5, 2.5]
+test_params = [1.5]
+iterations = 12
+initial_steps = 100
+tasks_per_iteration = 2
+prior_steps = 50
+extra_posterior_steps = 50
+train_steps = 100
+buffer_size = 5000
+eval_every = 2
+eval_episodes = 3
+[pearl]
+encoder_hidden = [32, 32]
+policy_hidden = [32, 32]
+meta_batch = 2
+embedding_batch = 20
+[sac]
+hidden = [32, 32]
+batch_size = 32
+TOML
+args=(pearl --preset "$work/small.toml" --checkpoint-every 2 --seed 3)
+fail() { echo "FAIL: $*"; exit 1; }
+
+"$apb" "${args[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1 ||
+  { cat "$work/full.log"; fail "the uninterrupted run failed"; }
+"$apb" "${args[@]}" --threads 2 --out "$work/a" > "$work/a.log" 2>&1 &
+pid=$!
+for _ in $(seq 600); do
+  [[ -f "$work/a/checkpoint.h5" ]] && break
+  sleep 0.05
+done
+kill -KILL "$pid" 2>/dev/null || true
+wait "$pid" 2>/dev/null || true
+[[ -f "$work/a/checkpoint.h5" ]] || fail "no checkpoint was written"
+[[ ! -f "$work/a/adaptation.csv" ]] || fail "the run finished before it could be killed"
+"$apb" pearl --resume "$work/a" > "$work/a.resumed.log" 2>&1 ||
+  { cat "$work/a.resumed.log"; fail "the resume failed"; }
+grep -q "resumed from" "$work/a.resumed.log" || fail "the resume did not load the checkpoint"
+for f in curve.csv adaptation.csv; do
+  cmp "$work/full/$f" "$work/a/$f" || fail "$f differs after the resume"
+done
+/usr/bin/python3 - "$work/full/policy.h5" "$work/a/policy.h5" <<'PY'
+import sys
+import h5py
+import numpy as np
+a, b = (h5py.File(p, "r") for p in sys.argv[1:3])
+names = []
+a.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
+assert names, "no datasets in the policy file"
+for n in names:
+    if not np.array_equal(a[n][()], b[n][()]):
+        sys.exit(f"FAIL: policy dataset {n} differs")
+PY
+echo "pearl_resume_test: passed"
