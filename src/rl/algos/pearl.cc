@@ -161,7 +161,7 @@ double PearlLearner::Update(const MultiTaskReplay& rl, const MultiTaskReplay& en
 
 std::string PearlLearner::LearningStages() const {
   char line[240];
-  std::snprintf(line, sizeof line, "%s, encoder %.2f", sac_->LearningStages().c_str(),
+  std::snprintf(line, sizeof line, "%s, meta-batch and encoder %.2f", sac_->LearningStages().c_str(),
                 encoder_seconds_);
   return line;
 }
