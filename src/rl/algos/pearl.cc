@@ -24,7 +24,7 @@ SacConfig PerStep(SacConfig sac, const PearlConfig& c) {
   return sac;
 }
 
-// Row `r` of the transition at `i` of `b` as a context row: s, a, r (and s').
+// Transition i of `b` as a context row: s, a, r (and s').
 void ContextRow(const ReplayBuffer& b, int64_t i, bool next_obs, float* out) {
   const int ds = b.obs_dim(), da = b.act_dim();
   out = std::copy_n(b.obs().data() + i * ds, ds, out);
@@ -105,6 +105,8 @@ void PearlLearner::SampleMetaBatch(const MultiTaskReplay& rl, const MultiTaskRep
     CopyContext(enc.task(task), config_.embedding_batch, context_rng_,
                 context_.data() + offsets_[k] * context_dim());
     const size_t r0 = static_cast<size_t>(k) * b;
+    if (rl.task(task).size() == 0) throw Error("pearl: training task " + std::to_string(task) +
+                                               " has no transitions (initial_steps = 0?)");
     rl.task(task).Sample(b, batch_rng_, narrow_.obs.data() + r0 * ds,
                          narrow_.action.data() + r0 * da, narrow_.reward.data() + r0,
                          narrow_.next_obs.data() + r0 * ds, narrow_.not_terminated.data() + r0);
