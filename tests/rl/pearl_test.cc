@@ -207,9 +207,10 @@ TEST(PearlTest, BadConfigurationsAreRefusedByName) {
 // so disabled; run it with
 //   rl_pearl_test --gtest_also_run_disabled_tests --gtest_filter='*Infers*'
 // With prior z the policy heads for one goal; after the two prior-z episodes the posterior of
-// their transitions must find the other one too (seed 1: about -13 on both goals, against
-// -29 with the prior on the goal the prior policy misses). It learns late: at 40 iterations
-// (8 000 steps) the two goals' posteriors are still nearly equal.
+// their transitions must find the other one too (seed 1, measured with apb pearl at the same
+// settings: posterior episodes -12.0 and -13.9, against -28.7 and -25.9 for the prior-z episodes
+// on the goal the prior policy misses; passed in 104 s at load 10). It learns late: at 40
+// iterations (8 000 steps) the two goals' posteriors are still nearly equal.
 TEST(PearlTest, DISABLED_InfersTheGoalFromContext) {
   PearlRunConfig config = TwoGoals(1, 0);
   config.loop.iterations = 200;
