@@ -16,5 +16,6 @@ void RegisterCollect(CLI::App& app);  // apb collect
 void RegisterExport(CLI::App& app);   // apb export
 void RegisterBc(CLI::App& app);       // apb bc
 void RegisterVaribad(CLI::App& app);  // apb varibad
+void RegisterPearl(CLI::App& app);    // apb pearl
 
 }  // namespace apb::tool

@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
   apb::tool::RegisterExport(app);
   apb::tool::RegisterBc(app);
   apb::tool::RegisterVaribad(app);
+  apb::tool::RegisterPearl(app);
   apb::tool::RecordInvocation({argv + 1, argv + argc});
   try {
     const std::string command = argc > 1 ? argv[1] : "";

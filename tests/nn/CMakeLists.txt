@@ -5,3 +5,4 @@ foreach(t activation adam affine apb_policy concat diag_gaussian flat_ops gaussi
   apb_add_test(nn_${t}_test SOURCES ${t}_test.cc LIBS apb_nn)
 endforeach()
 apb_add_test(nn_gru_test SOURCES gru_test.cc LIBS apb_nn)
+apb_add_test(nn_context_encoder_test SOURCES context_encoder_test.cc LIBS apb_nn)
