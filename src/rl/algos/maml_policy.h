@@ -1,0 +1,118 @@
+// The policy of the gradient-based meta-learners (MAML, ANIL, CAVIA; baselines.md §2-4) and
+// its maths at any flat parameter vector x laid out like params()'s slab: a diagonal Gaussian
+// whose mean is an MLP of [s, φ] (φ: CAVIA's context, absent when context_dim == 0) and whose
+// log-std is one state-independent vector.
+//
+// Second order. The meta-gradient through the inner step θ' = θ - α M ∇L_in(θ) and the TRPO
+// Fisher product through it need Hessian-vector products of the inner loss. They are exact:
+// Pearlmutter's R-op (forward-over-reverse), not central differences of gradients. Why: the
+// networks are float32, and a central difference in float32 loses about half the digits
+// (truncation error ~ε², rounding ~1e-7/ε), which conjugate gradient then amplifies; the R-op
+// costs about two gradient passes (the same as a central difference) and is exact up to
+// float rounding. The HVP test checks it against the exact Hessian of a tiny network computed
+// with hyper-dual numbers in double.
+//
+// Every function works on one task's rows with serial kernels, so callers run tasks in
+// parallel (one workspace per thread) and the bits never depend on the thread count.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "common/rng.h"
+#include "nn/activation.h"
+#include "nn/log_std_param.h"
+#include "nn/mlp.h"
+#include "nn/params.h"
+#include "nn/tensor.h"
+
+namespace apb::rl {
+
+struct MamlPolicyShape {
+  int obs_dim = 0, act_dim = 0;
+  int context_dim = 0;  // CAVIA's φ, concatenated to the input
+  std::vector<int64_t> hidden = {64, 64};
+  nn::Activation activation = nn::Activation::kTanh;  // hidden layers; the mean is linear
+};
+
+// The parts of the slab a mask can select.
+enum class PolicyPart { kBody, kHead, kLogStd, kContext };
+
+// One task's rows for a policy-gradient term: loss = -Σ_r weight_r log π_x(action_r | obs_r).
+struct PgBatch {
+  nn::ConstMatrixView obs;        // (n x obs_dim)
+  nn::ConstMatrixView action;     // (n x act_dim)
+  std::span<const float> weight;  // (n)
+};
+
+// Scratch of one thread; buffers are sized on the first call for a row count (no allocation
+// while the row count stays the same).
+struct MamlPolicyWorkspace {
+  nn::RowMatrix in, r_in;             // (n x in_dim) [s, φ] and its R-direction [0, v_φ]
+  std::vector<nn::RowMatrix> h, rh;   // (n x dims[l+1]) layer outputs and their R-op
+  std::vector<nn::RowMatrix> dh, rdh; // (n x dims[l+1]) dloss/dh and its R-op
+  nn::RowMatrix delta, rdelta;        // (n x widest) dloss/dz of the current layer and R-op
+  nn::RowMatrix dx, rdx;              // (n x widest) dloss/d(input) of the current layer
+};
+
+class MamlPolicy {
+ public:
+  explicit MamlPolicy(const MamlPolicyShape& shape);
+  MamlPolicy(const MamlPolicy&) = delete;
+  MamlPolicy& operator=(const MamlPolicy&) = delete;
+
+  // Xavier-uniform weights, zero biases (pytorch-maml-rl), log-std log(init_std), φ = 0.
+  void Init(Rng& rng, float init_std);
+
+  nn::ParamSet& params() { return params_; }
+  const nn::ParamSet& params() const { return params_; }
+  int64_t size() const { return params_.size(); }
+  const MamlPolicyShape& shape() const { return shape_; }
+  // 1 on the slab entries of the given parts, 0 elsewhere (padding included).
+  std::vector<float> Mask(std::initializer_list<PolicyPart> parts) const;
+
+  // The mean (n x act_dim) at x, left in ws (Mean(ws)) for the backward passes.
+  void Forward(std::span<const float> x, nn::ConstMatrixView obs, MamlPolicyWorkspace& ws) const;
+  nn::ConstMatrixView Mean(const MamlPolicyWorkspace& ws) const;
+  // (1 x act_dim) inside x.
+  nn::ConstMatrixView LogStd(std::span<const float> x) const;
+  // log π_x(action | obs), (n).
+  void LogProb(std::span<const float> x, nn::ConstMatrixView obs, nn::ConstMatrixView action,
+               MamlPolicyWorkspace& ws, std::span<float> log_prob) const;
+
+  // grad (P) = ∇_x loss of the batch (overwritten); returns the loss.
+  double PgGradient(std::span<const float> x, const PgBatch& b, MamlPolicyWorkspace& ws,
+                    std::span<float> grad) const;
+  // hv (P) = ∇²_x loss · v, exact (R-op); overwritten.
+  void PgHessianVector(std::span<const float> x, const PgBatch& b, std::span<const float> v,
+                       MamlPolicyWorkspace& ws, std::span<float> hv) const;
+  // fv (P) = F v, F the Hessian in y at y = x of mean_r KL(π_x(s_r) ‖ π_y(s_r)) over obs:
+  // Jᵀ Σ⁻¹ J / n on the mean's parameters (and φ), 2 I on the log-std; overwritten.
+  void FisherVector(std::span<const float> x, nn::ConstMatrixView obs, std::span<const float> v,
+                    MamlPolicyWorkspace& ws, std::span<float> fv) const;
+
+ private:
+  void Prepare(int64_t n, MamlPolicyWorkspace& ws) const;
+  void BuildInput(std::span<const float> x, nn::ConstMatrixView obs,
+                  MamlPolicyWorkspace& ws) const;
+  // R-forward along v after Forward: rh[l] = J_l v.
+  void ForwardR(std::span<const float> x, std::span<const float> v, MamlPolicyWorkspace& ws) const;
+  // Backward from dh.back() (and, with R, from rdh.back()) into grad (and hv).
+  void Backward(std::span<const float> x, std::span<const float> v, MamlPolicyWorkspace& ws,
+                std::span<float> grad, std::span<float> hv) const;
+  const float* W(std::span<const float> x, int l) const { return x.data() + weight_off_[l]; }
+  const float* B(std::span<const float> x, int l) const { return x.data() + bias_off_[l]; }
+
+  MamlPolicyShape shape_;
+  std::vector<int64_t> dims_;  // in_dim, hidden..., act_dim
+  nn::ParamSet params_;
+  std::unique_ptr<nn::Mlp> mean_;  // registers the layers; maths here reads its offsets
+  std::unique_ptr<nn::LogStdParam> log_std_;
+  int context_tensor_ = -1;
+  std::vector<int64_t> weight_off_, bias_off_;
+  int64_t log_std_off_ = 0, context_off_ = 0;
+};
+
+}  // namespace apb::rl
