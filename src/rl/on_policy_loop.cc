@@ -103,6 +103,12 @@ void OnPolicyLoop::CollectRollout() {
   step_ += steps;
 }
 
+const RolloutStore& OnPolicyLoop::CollectAgain() {
+  sim_->Reset();
+  CollectRollout();
+  return *rollout_;
+}
+
 void OnPolicyLoop::Iterate() {
   if (config_.resample_tasks && iterations_ > 0) {
     ResampleTasks();  // SetParams restarts every episode
@@ -110,7 +116,7 @@ void OnPolicyLoop::Iterate() {
     sim_->Reset();
   }
   CollectRollout();
-  last_loss_ = learner_->Update(*rollout_);
+  last_loss_ = learner_->UpdateWithRollouts(*rollout_, *this);
   ++iterations_;
 }
 

@@ -58,6 +58,16 @@ void VisitFields(OnPolicyConfig& c, V& v) {
   v.Field("threads", c.num_threads, {.lo = 0, .hi = 4096, .identity = false});
 }
 
+// A second (third, ...) rollout inside one iteration, for learners with several phases (MAML:
+// before and after the inner step). CollectAgain restarts every environment's episode on the
+// same tasks and collects rollout_steps lockstep steps with the learner's current Sample; the
+// store it returns is the loop's, valid until the next collection.
+class RolloutSource {
+ public:
+  virtual ~RolloutSource() = default;
+  virtual const RolloutStore& CollectAgain() = 0;
+};
+
 class OnPolicyLearner : public EvalPolicy {
  public:
   // Rollout actions, sampled: obs (num_envs x obs_dim), rows grouped by learner; actions
@@ -66,6 +76,12 @@ class OnPolicyLearner : public EvalPolicy {
                       std::span<float> log_prob) = 0;
   // One iteration's update from the rollout of the current policy; returns the main loss.
   virtual double Update(const RolloutStore& rollout) = 0;
+  // The iteration's update when the learner may collect more rollouts from `more`; the loop
+  // calls this one. By default a single-rollout Update.
+  virtual double UpdateWithRollouts(const RolloutStore& rollout, RolloutSource& more) {
+    (void)more;
+    return Update(rollout);
+  }
   virtual void Save(h5::File& f, const std::string& group) const = 0;
   virtual void Load(const h5::File& f, const std::string& group) = 0;
   virtual void SavePolicy(const std::string& path, const std::string& family,
@@ -78,7 +94,7 @@ class OnPolicyLearner : public EvalPolicy {
 // its rollouts have num_learners * envs_per_learner environments.
 LearnerDims LearnerDimsFor(const OnPolicyConfig& config);
 
-class OnPolicyLoop : public TrainingRun {
+class OnPolicyLoop : public TrainingRun, private RolloutSource {
  public:
   OnPolicyLoop(const OnPolicyConfig& config, std::unique_ptr<OnPolicyLearner> learner);
   ~OnPolicyLoop() override;
@@ -117,6 +133,7 @@ class OnPolicyLoop : public TrainingRun {
   void Iterate();
   void CollectRollout();
   void ResampleTasks();
+  const RolloutStore& CollectAgain() override;
 
   OnPolicyConfig config_;
   std::unique_ptr<OnPolicyLearner> learner_;
