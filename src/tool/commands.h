@@ -15,5 +15,6 @@ void RegisterCoverage(CLI::App& app);  // apb coverage
 void RegisterCollect(CLI::App& app);  // apb collect
 void RegisterExport(CLI::App& app);   // apb export
 void RegisterBc(CLI::App& app);       // apb bc
+void RegisterMaml(CLI::App& app);     // apb maml
 
 }  // namespace apb::tool

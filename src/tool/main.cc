@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   apb::tool::RegisterCollect(app);
   apb::tool::RegisterExport(app);
   apb::tool::RegisterBc(app);
+  apb::tool::RegisterMaml(app);
   apb::tool::RecordInvocation({argv + 1, argv + argc});
   try {
     if (argc >= 4 && std::string(argv[2]) == "--resume") {

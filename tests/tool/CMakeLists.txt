@@ -13,3 +13,8 @@ add_test(NAME tool_reproduce_test
 add_test(NAME tool_version_test COMMAND apb --version)
 set_tests_properties(tool_version_test PROPERTIES PASS_REGULAR_EXPRESSION
   "^apb [0-9.]+\ncpu: [^\n]+\ngemm: (avx512 8x32|avx2 6x16|eigen)\n")
+apb_add_test(tool_maml_preset_test SOURCES maml_preset_test.cc LIBS apb_tool)
+foreach(variant maml cavia)
+  add_test(NAME tool_maml_resume_${variant}_test
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/maml_resume_test.sh $<TARGET_FILE:apb> ${variant})
+endforeach()

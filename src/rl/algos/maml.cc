@@ -11,6 +11,7 @@
 #include "rl/checkpoint_io.h"
 #include "rl/policy_file.h"
 #include "rl/returns.h"
+#include "sim/registry.h"
 #include "storage/param_checkpoint.h"
 
 namespace apb::rl {
@@ -18,6 +19,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr uint64_t kInitStream = 0x3a31'0000;
+constexpr uint64_t kFirstTasksStream = 0x3a31'7a5c;
 constexpr int kStatsWidth = 4;  // MamlIterationStats in a checkpoint row
 
 double Since(Clock::time_point t) {
@@ -415,7 +417,11 @@ void MamlLearner::SavePolicy(const std::string& path, const std::string& family,
 }
 
 std::unique_ptr<OnPolicyLoop> MakeMamlLoop(const MamlRunConfig& config) {
-  const OnPolicyConfig& loop = config.loop;
+  OnPolicyConfig loop = config.loop;
+  if (config.meta_batch > 0) {  // the first meta-batch; later ones the loop resamples
+    Rng rng(loop.seed, kFirstTasksStream);
+    loop.params = sim::GetFamily(loop.family).SampleTrainParams(config.meta_batch, rng);
+  }
   if (!loop.reset_each_iteration)
     throw Error("maml: reset_each_iteration must be true (whole episodes from step 0)");
   if (loop.steps % (2 * loop.rollout_steps) != 0)

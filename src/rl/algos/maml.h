@@ -65,7 +65,8 @@ void VisitFields(MamlConfig& c, V& v) {
 // The OOD test (baselines.md §2.3): `steps` test-time gradient steps on each task of
 // `params`, each on a fresh batch of `trajectories` trajectories.
 struct MamlTestConfig {
-  std::vector<double> params;  // empty: the family's OOD task(s)
+  std::string family;          // empty: the training family (cheetah-vel -> cheetah-dir: another)
+  std::vector<double> params;  // empty: the test family's OOD task(s)
   int steps = 50;
   int trajectories = 20;
   float lr = 0.1f;
@@ -73,6 +74,7 @@ struct MamlTestConfig {
 
 template <class V>
 void VisitFields(MamlTestConfig& c, V& v) {
+  v.Field("family", c.family, {});
   v.Field("params", c.params, {.lo = -1e6, .hi = 1e6, .max_size = 64});
   v.Field("steps", c.steps, {.lo = 0, .hi = 100000});
   v.Field("trajectories", c.trajectories, {.lo = 1, .hi = 65536});
@@ -81,6 +83,7 @@ void VisitFields(MamlTestConfig& c, V& v) {
 
 struct MamlRunConfig {
   OnPolicyConfig loop;
+  int meta_batch = 0;  // > 0: tasks per meta-batch, replacing loop.params by training draws
   MamlConfig learner;
   MamlTestConfig test;
 };
@@ -88,6 +91,7 @@ struct MamlRunConfig {
 template <class V>
 void VisitFields(MamlRunConfig& c, V& v) {
   VisitFields(c.loop, v);
+  v.Field("meta_batch", c.meta_batch, {.lo = 0, .hi = 4096});
   v.Section("learner", c.learner);
   v.Section("test", c.test);
 }

@@ -8,6 +8,7 @@ std::vector<MamlAdaptPoint> AdaptOnTask(const MamlRunConfig& config,
                                         std::span<const float> theta, double param,
                                         uint64_t seed) {
   OnPolicyConfig loop = config.loop;
+  if (!config.test.family.empty()) loop.family = config.test.family;
   loop.params = {param};
   loop.envs_per_learner = config.test.trajectories;
   loop.resample_tasks = false;

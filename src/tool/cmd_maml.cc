@@ -1,0 +1,131 @@
+// apb maml: MAML-TRPO, ANIL or CAVIA (rl/algos/maml.h) meta-trained on a family's training
+// distribution (fresh tasks every meta-iteration), then the OOD test protocol
+// (rl/algos/maml_adapt.h) on the family's OOD task(s). Presets: data/presets/maml/<name>.toml,
+// one section per variant ([maml], [anil], [cavia]). Writes DIR/config.toml, the curve of θ
+// (DIR/curve.csv, curve.h5), DIR/policy.h5 and checkpoints as every training command, and at
+// the end DIR/meta_train.csv (per meta-iteration: returns before and after the inner step,
+// the accepted KL, line-search tries) and DIR/ood_curve.csv (per OOD task and test-time step:
+// environment steps spent on the task, mean return of the batch).
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "common/error.h"
+#include "rl/algos/maml.h"
+#include "rl/algos/maml_adapt.h"
+#include "sim/model.h"
+#include "sim/registry.h"
+#include "tool/commands.h"
+#include "tool/preset.h"
+#include "tool/run_flags.h"
+#include "tool/run_output.h"
+
+namespace apb::tool {
+namespace {
+
+constexpr uint64_t kTestSeedSalt = 0x7e57'0016;  // keeps seeds within the seed field's range
+
+struct MamlFlags {
+  std::string variant = "maml", preset, out;
+  int64_t iterations = 0;
+  RunFlags run;
+};
+
+// A bundled name means data/presets/maml/<name>.toml.
+std::string PresetPath(const std::string& name) {
+  if (name.empty() || name.find('/') != std::string::npos || name.ends_with(".toml")) return name;
+  const std::string path = sim::DataDir() + "/presets/maml/" + name + ".toml";
+  if (!std::filesystem::exists(path))
+    throw Error("--preset " + name + ": no " + path + " (bundled: data/presets/maml/*.toml)");
+  return path;
+}
+
+rl::MamlRunConfig Config(const MamlFlags& f, const CLI::App& cmd) {
+  rl::MamlRunConfig config;
+  Preset preset = Preset::LoadWithOverrides(PresetPath(f.preset), f.run.sets, f.variant);
+  ApplyPreset(preset, &config, f.variant);
+  std::vector<std::string> others;
+  for (const char* v : {"maml", "anil", "cavia"})
+    if (f.variant != v) others.push_back(v);
+  preset.CheckAllKeysUsed(others);
+  config.learner.variant = f.variant;  // the section read decides the variant
+  auto given = [&](const char* flag) { return cmd.count(flag) > 0; };
+  for (const char* flag : {"--start-steps", "--batch"})
+    if (given(flag)) throw Error(std::string(flag) + " does not apply to apb maml");
+  if (given("--iterations") && given("--steps"))
+    throw Error("--iterations and --steps both set the budget: give one");
+  if (given("--iterations")) config.loop.steps = f.iterations * 2 * config.loop.rollout_steps;
+  if (given("--steps")) config.loop.steps = f.run.steps;
+  if (given("--seed")) config.loop.seed = f.run.seed;
+  if (given("--eval-every")) config.loop.eval_every = f.run.eval_every;
+  if (given("--eval-episodes")) config.loop.eval_episodes = f.run.eval_episodes;
+  if (given("--threads")) config.loop.num_threads = f.run.threads;
+  if (f.run.checkpoint_every < 0) throw Error("--checkpoint-every must be >= 0");
+  if (f.run.overwrite && !f.run.resume.empty())
+    throw Error("--overwrite cannot be combined with --resume");
+  ValidateFields(config, "apb maml");
+  return config;
+}
+
+void WriteHistory(const std::string& path, const std::vector<rl::MamlIterationStats>& h) {
+  std::ofstream out(path);
+  out << "iteration,pre_return,post_return,kl,line_search_tries\n";
+  char line[160];
+  for (size_t i = 0; i < h.size(); ++i) {
+    std::snprintf(line, sizeof line, "%zu,%.6f,%.6f,%.6g,%d\n", i + 1, h[i].pre_return,
+                  h[i].post_return, h[i].kl, h[i].line_search_tries);
+    out << line;
+  }
+  if (!out) throw Error("apb maml: cannot write " + path);
+}
+
+void OodTest(const rl::MamlRunConfig& config, std::span<const float> theta,
+             const std::string& path) {
+  std::vector<double> params = config.test.params;
+  const std::string& family = config.test.family.empty() ? config.loop.family : config.test.family;
+  if (params.empty()) params = sim::GetFamily(family).OodParams();
+  std::ofstream out(path);
+  out << "param,gradient_steps,env_steps,mean_return\n";
+  for (double p : params) {
+    const auto curve = rl::AdaptOnTask(config, theta, p, config.loop.seed ^ kTestSeedSalt);
+    char line[160];
+    for (size_t k = 0; k < curve.size(); ++k) {
+      std::snprintf(line, sizeof line, "%.6g,%zu,%lld,%.6f\n", p, k,
+                    static_cast<long long>(curve[k].env_steps), curve[k].mean_return);
+      out << line;
+    }
+    std::printf("# ood task %s %g: return %.2f before adaptation, %.2f after %zu steps\n", family.c_str(), p,
+                curve.front().mean_return, curve.back().mean_return, curve.size() - 1);
+  }
+  if (!out) throw Error("apb maml: cannot write " + path);
+}
+
+void Run(const MamlFlags& f, CLI::App* cmd) {
+  const rl::MamlRunConfig config = Config(f, *cmd);
+  const std::unique_ptr<rl::OnPolicyLoop> loop = rl::MakeMamlLoop(config);
+  const RunOutput out = RunOutput::For(RunDirectory(f.out, f.run), "maml", config);
+  RunWithOutput(*loop, out, f.run);
+  const auto& learner = loop->learner_as<rl::MamlLearner>();
+  WriteHistory(out.dir() + "/meta_train.csv", learner.history());
+  OodTest(config, learner.theta(), out.dir() + "/ood_curve.csv");
+}
+
+}  // namespace
+
+void RegisterMaml(CLI::App& app) {
+  auto f = std::make_shared<MamlFlags>();
+  CLI::App* cmd = app.add_subcommand(
+      "maml", "MAML-TRPO / ANIL / CAVIA meta-training, then test-time steps on the OOD task");
+  cmd->add_option("--variant", f->variant, "maml, anil or cavia (the preset's section)")
+      ->check(CLI::IsMember({"maml", "anil", "cavia"}));
+  cmd->add_option("--preset", f->preset,
+                  "experiment (data/presets/maml/<name>.toml) or a TOML file");
+  cmd->add_option("--iterations", f->iterations, "meta-iterations (each: 2 rollouts)");
+  AddRunFlags(cmd, "environment", &f->run);
+  cmd->add_option("--out", f->out, "output directory (required unless --resume)");
+  cmd->callback([f, cmd] { Run(*f, cmd); });
+}
+
+}  // namespace apb::tool

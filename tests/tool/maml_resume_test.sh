@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# apb maml killed with SIGKILL after a checkpoint and continued with --resume ends with exactly
+# the files of the same run never stopped (curve, policy, meta-training record, OOD curve),
+# resumed with the run's own command line and with another thread count; a budget that is no
+# whole number of meta-iterations is refused.
+#   maml_resume_test.sh PATH_TO_APB VARIANT
+set -euo pipefail
+apb="$1"
+variant="${2:-maml}"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+cat > "$work/tiny.toml" <<TOML
+[$variant]
+family = "point-reach"
+meta_batch = 3
+envs_per_learner = 4
+rollout_steps = 50
+resample_tasks = true
+never_terminate = true
+steps = 4000
+eval_every = 500
+eval_episodes = 2
+[$variant.learner]
+hidden = [32, 32]
+context_dim = 3
+[$variant.test]
+steps = 2
+trajectories = 3
+TOML
+args=(maml --variant "$variant" --preset "$work/tiny.toml" --checkpoint-every 400 --seed 3)
+
+"$apb" "${args[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1 ||
+  { cat "$work/full.log"; fail "the full run failed"; }
+
+start_and_kill() {
+  "$apb" "${args[@]}" --threads 2 --out "$1" > "$1.log" 2>&1 &
+  local pid=$!
+  for _ in $(seq 600); do
+    [[ -f "$1/checkpoint.h5" ]] && break
+    sleep 0.02
+  done
+  kill -KILL "$pid" 2>/dev/null || true
+  wait "$pid" 2>/dev/null || true
+  [[ -f "$1/checkpoint.h5" ]] || fail "no checkpoint was written in $1"
+  [[ ! -f "$1/ood_curve.csv" ]] || fail "the run finished before it could be killed"
+}
+
+same_as_full() {
+  grep -q "resumed from" "$1.resumed.log" || fail "resume in $1 did not load the checkpoint"
+  for f in curve.csv meta_train.csv ood_curve.csv; do
+    cmp "$work/full/$f" "$1/$f" || { diff "$work/full/$f" "$1/$f" | head; fail "$f differs in $1"; }
+  done
+  /usr/bin/python3 - "$work/full/policy.h5" "$1/policy.h5" <<'PY'
+import sys
+import h5py
+import numpy as np
+a, b = (h5py.File(p, "r") for p in sys.argv[1:3])
+names = []
+a.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
+assert names, "no datasets in the policy file"
+for n in names:
+    if not np.array_equal(a[n][()], b[n][()]):
+        sys.exit(f"FAIL: policy dataset {n} differs in {sys.argv[2]}")
+PY
+}
+
+start_and_kill "$work/a"
+"$apb" maml --resume "$work/a" > "$work/a.resumed.log" 2>&1 ||
+  { cat "$work/a.resumed.log"; fail "resume of $work/a failed"; }
+same_as_full "$work/a"
+
+start_and_kill "$work/b"
+"$apb" "${args[@]}" --threads 1 --resume "$work/b" > "$work/b.resumed.log" 2>&1 ||
+  { cat "$work/b.resumed.log"; fail "resume of $work/b at 1 thread failed"; }
+same_as_full "$work/b"
+
+# a budget that is no whole number of meta-iterations is refused by name
+if "$apb" "${args[@]}" --steps 150 --out "$work/bad" > "$work/bad.log" 2>&1; then
+  fail "an odd budget was accepted"
+fi
+grep -q "multiple of 2 x rollout_steps" "$work/bad.log" || { cat "$work/bad.log"; fail "no budget error"; }
+echo "maml_resume_test ($variant): passed"
