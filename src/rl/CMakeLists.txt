@@ -29,6 +29,7 @@ add_library(apb_rl STATIC
   algos/maml_policy.cc
   algos/maml_inner.cc
   algos/maml.cc
+  algos/maml_outer.cc
   algos/maml_adapt.cc
 )
 target_link_libraries(apb_rl PUBLIC apb_common apb_nn apb_sim apb_storage TBB::tbb)
