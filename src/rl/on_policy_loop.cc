@@ -105,6 +105,13 @@ void OnPolicyLoop::CollectRollout() {
   step_ += steps;
 }
 
+const RolloutStore& OnPolicyLoop::CollectAgain() {
+  sim_->Reset();
+  learner_->ResetContext(sim_->num_envs());
+  CollectRollout();
+  return *rollout_;
+}
+
 void OnPolicyLoop::Iterate() {
   if (config_.resample_tasks && iterations_ > 0) {
     ResampleTasks();  // SetParams restarts every episode
@@ -114,7 +121,7 @@ void OnPolicyLoop::Iterate() {
     learner_->ResetContext(sim_->num_envs());
   }
   CollectRollout();
-  last_loss_ = learner_->Update(*rollout_);
+  last_loss_ = learner_->UpdateWithRollouts(*rollout_, *this);
   ++iterations_;
 }
 

@@ -17,5 +17,6 @@ void RegisterExport(CLI::App& app);   // apb export
 void RegisterBc(CLI::App& app);       // apb bc
 void RegisterVaribad(CLI::App& app);  // apb varibad
 void RegisterPearl(CLI::App& app);    // apb pearl
+void RegisterMaml(CLI::App& app);     // apb maml
 
 }  // namespace apb::tool
