@@ -21,6 +21,11 @@ add_library(apb_nn STATIC
   stacked_affine.cc
   tanh_gaussian.cc
   twin_critic.cc
+  # the transformer of Meta-DT
+  attention.cc
+  dropout.cc
+  embedding.cc
+  layer_norm.cc
 )
 target_link_libraries(apb_nn PUBLIC apb_common Eigen3::Eigen TBB::tbb)
 target_compile_options(apb_nn PRIVATE -Wno-maybe-uninitialized)  # false positives in GCC 12 AVX-512 intrinsics under Eigen

@@ -4,3 +4,7 @@ foreach(t activation adam affine apb_policy concat diag_gaussian flat_ops gaussi
           stacked_affine tanh_gaussian twin_critic)
   apb_add_test(nn_${t}_test SOURCES ${t}_test.cc LIBS apb_nn)
 endforeach()
+# the transformer of Meta-DT
+foreach(t attention dropout embedding layer_norm)
+  apb_add_test(nn_${t}_test SOURCES ${t}_test.cc LIBS apb_nn)
+endforeach()
