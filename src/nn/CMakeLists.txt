@@ -26,6 +26,8 @@ add_library(apb_nn STATIC
   dropout.cc
   embedding.cc
   layer_norm.cc
+  transformer.cc
+  transformer_block.cc
 )
 target_link_libraries(apb_nn PUBLIC apb_common Eigen3::Eigen TBB::tbb)
 target_compile_options(apb_nn PRIVATE -Wno-maybe-uninitialized)  # false positives in GCC 12 AVX-512 intrinsics under Eigen
