@@ -23,7 +23,9 @@ add_library(apb_nn STATIC
   twin_critic.cc
   # the transformer of Meta-DT
   attention.cc
+  decision_transformer.cc
   dropout.cc
+  dt_train_step.cc
   embedding.cc
   layer_norm.cc
   transformer.cc

@@ -5,6 +5,7 @@ foreach(t activation adam affine apb_policy concat diag_gaussian flat_ops gaussi
   apb_add_test(nn_${t}_test SOURCES ${t}_test.cc LIBS apb_nn)
 endforeach()
 # the transformer of Meta-DT
-foreach(t attention dropout embedding layer_norm transformer transformer_block)
+foreach(t attention decision_transformer dropout embedding layer_norm transformer
+          transformer_block)
   apb_add_test(nn_${t}_test SOURCES ${t}_test.cc LIBS apb_nn)
 endforeach()
