@@ -14,7 +14,9 @@
 #include "nn/adam.h"
 #include "nn/apb_policy.h"
 #include "nn/concat.h"
+#include "nn/decision_transformer.h"
 #include "nn/diag_gaussian.h"
+#include "nn/dt_train_step.h"
 #include "nn/flat_ops.h"
 #include "nn/gaussian_kl.h"
 #include "nn/grad_clip.h"
@@ -248,6 +250,43 @@ TEST(NoAlloc, GaussianHeadsAndOptimisersAllocateNothing) {
          SgdStep(1e-3f, theta_grads, theta);
          ClipGradNorm(1.0f, theta_grads);
        }}};
+  ExpectNoAllocations(phases);
+}
+
+// Meta-DT's training step (embeddings, prompt, dropout, attention, AdamW, clipping) and its
+// evaluation forward, once the cache exists.
+TEST(NoAlloc, DecisionTransformerStepAllocatesNothing) {
+  tbb::global_control ctl(tbb::global_control::max_allowed_parallelism, 2);
+  DecisionTransformerConfig config;
+  config.state_dim = 17;
+  config.act_dim = 6;
+  config.horizon = 5;
+  config.prompt_length = 2;
+  config.max_timestep = 200;
+  config.transformer = {32, 2, 128, 0.1f};
+  ParamSet params;
+  const int group = params.AddGroup("dt");
+  DecisionTransformer dt(params, "dt", config, group);
+  params.Allocate();
+  Rng rng(81);
+  dt.Init(rng);
+  constexpr int64_t kB = 8, kN = kB * 5, kP = kB * 2;
+  RowMatrix rtg = testing::RandomMatrix(kN, 1, rng), s = testing::RandomMatrix(kN, 17, rng);
+  RowMatrix z = testing::RandomMatrix(kN, 16, rng), a = testing::RandomMatrix(kN, 6, rng);
+  RowMatrix p_rtg = testing::RandomMatrix(kP, 1, rng), p_s = testing::RandomMatrix(kP, 17, rng);
+  RowMatrix p_a = testing::RandomMatrix(kP, 6, rng);
+  std::vector<int32_t> t(kN, 3), p_t(kP, 1);
+  std::vector<uint8_t> mask(kN, 1), p_mask(kP, 1);
+  mask[0] = mask[5] = mask[6] = 0;  // left padding
+  const DtSegment seg{kB, 5, View(rtg), View(s), View(z), View(a), t, mask};
+  const DtSegment prompt{kB, 2, View(p_rtg), View(p_s), ConstMatrixView{}, View(p_a), p_t, p_mask};
+  Adam adam(params, {1e-4f, 0.9f, 0.999f, 1e-8f, 1e-4f});
+  DtCache cache = dt.MakeCache(kB);
+  const DtTrainConfig train;
+  const Phases phases = {
+      {"dt train step",
+       [&] { DtTrainStep(dt, params, group, seg, &prompt, seg.actions, train, adam, cache); }},
+      {"dt eval forward without prompt", [&] { dt.Forward(seg, nullptr, false, 0, cache); }}};
   ExpectNoAllocations(phases);
 }
 
