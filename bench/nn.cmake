@@ -5,6 +5,7 @@ if(TARGET apb_nn)
     ${CMAKE_CURRENT_SOURCE_DIR}/nn_kernels.cc ${CMAKE_CURRENT_SOURCE_DIR}/nn_products.cc
     ${CMAKE_CURRENT_SOURCE_DIR}/nn_baselines.cc ${CMAKE_CURRENT_SOURCE_DIR}/nn_sequence.cc
     ${CMAKE_CURRENT_SOURCE_DIR}/nn_attention.cc
+    ${CMAKE_CURRENT_SOURCE_DIR}/nn_decision_transformer.cc
     LIBS apb_nn)
 endif()
 
