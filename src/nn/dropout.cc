@@ -38,17 +38,22 @@ void DropoutForward(const DropoutConfig& config, uint64_t seed, ConstMatrixView 
     return;
   }
   CheckShape("Dropout keep", keep, x.rows, x.cols);
-  const float p = config.p;
-  const float scale = 1.0f / (1.0f - p);
+  const float scale = 1.0f / (1.0f - config.p);
+  // an element drops when its 32-bit draw is below p * 2^32; one 64-bit draw serves two
+  const auto threshold = static_cast<uint32_t>(double(config.p) * 4294967296.0);
   tbb::parallel_for(tbb::blocked_range<int64_t>(0, x.rows, kRowGrain), [&](const auto& range) {
     for (int64_t r = range.begin(); r < range.end(); ++r) {
       Rng rng(seed, static_cast<uint64_t>(r));
       const float* xr = x.Row(r);
       float* yr = y.Row(r);
       float* kr = keep.Row(r);
-      for (int64_t j = 0; j < x.cols; ++j) {
-        kr[j] = rng.Uniform() < p ? 0.0f : scale;
+      for (int64_t j = 0; j < x.cols; j += 2) {
+        const uint64_t bits = rng.NextU64();
+        kr[j] = static_cast<uint32_t>(bits) < threshold ? 0.0f : scale;
         yr[j] = xr[j] * kr[j];
+        if (j + 1 == x.cols) break;
+        kr[j + 1] = static_cast<uint32_t>(bits >> 32) < threshold ? 0.0f : scale;
+        yr[j + 1] = xr[j + 1] * kr[j + 1];
       }
     }
   });

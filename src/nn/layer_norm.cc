@@ -10,6 +10,21 @@ namespace apb::nn {
 namespace {
 constexpr int64_t kRowGrain = 32;  // rows per parallel chunk
 constexpr int64_t kColChunk = 32;  // gain/bias columns per parallel chunk
+constexpr int kLanes = 16;         // partial sums per row reduction
+
+// sum over i < n of term(i) in a fixed order: kLanes interleaved partial sums (which the
+// compiler can keep in one vector register without reassociating), then the lanes in order.
+template <class Term>
+float LaneSum(int64_t n, Term&& term) {
+  float lanes[kLanes] = {};
+  int64_t i = 0;
+  for (; i + kLanes <= n; i += kLanes)
+    for (int l = 0; l < kLanes; ++l) lanes[l] += term(i + l);
+  for (; i < n; ++i) lanes[i % kLanes] += term(i);
+  float sum = 0.0f;
+  for (int l = 0; l < kLanes; ++l) sum += lanes[l];
+  return sum;
+}
 }  // namespace
 
 LayerNorm::LayerNorm(ParamSet& params, const std::string& name, int64_t dim, int group,
@@ -49,12 +64,9 @@ void LayerNorm::Forward(ConstMatrixView x, MatrixView y, LayerNormCache& cache) 
     for (int64_t r = range.begin(); r < range.end(); ++r) {
       const float* xr = x.Row(r);
       float* yr = y.Row(r);
-      float mean = 0.0f;
-      for (int64_t i = 0; i < dim_; ++i) mean += xr[i];
-      mean /= static_cast<float>(dim_);
-      float var = 0.0f;
-      for (int64_t i = 0; i < dim_; ++i) var += (xr[i] - mean) * (xr[i] - mean);
-      var /= static_cast<float>(dim_);
+      const float mean = LaneSum(dim_, [&](int64_t i) { return xr[i]; }) / float(dim_);
+      const float var =
+          LaneSum(dim_, [&](int64_t i) { return (xr[i] - mean) * (xr[i] - mean); }) / float(dim_);
       const float rstd = 1.0f / std::sqrt(var + eps_);
       for (int64_t i = 0; i < dim_; ++i) yr[i] = (xr[i] - mean) * rstd * w[i] + b[i];
       cache.mean[r] = mean;
@@ -77,14 +89,10 @@ void LayerNorm::Backward(ConstMatrixView x, ConstMatrixView d_y, const LayerNorm
       const float* xr = x.Row(r);
       const float* dyr = d_y.Row(r);
       const float mean = cache.mean[r], rstd = cache.rstd[r];
-      float g_mean = 0.0f, gn_mean = 0.0f;
-      for (int64_t i = 0; i < dim_; ++i) {
-        const float g = dyr[i] * w[i];
-        g_mean += g;
-        gn_mean += g * (xr[i] - mean) * rstd;
-      }
-      g_mean /= static_cast<float>(dim_);
-      gn_mean /= static_cast<float>(dim_);
+      const float g_mean = LaneSum(dim_, [&](int64_t i) { return dyr[i] * w[i]; }) / float(dim_);
+      const float gn_mean =
+          LaneSum(dim_, [&](int64_t i) { return dyr[i] * w[i] * ((xr[i] - mean) * rstd); }) /
+          float(dim_);
       float* dxr = d_x.Row(r);
       for (int64_t i = 0; i < dim_; ++i) {
         const float n = (xr[i] - mean) * rstd;

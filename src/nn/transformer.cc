@@ -47,6 +47,10 @@ void Transformer::InitGpt2(Rng& rng) {
 void Transformer::Forward(const AttentionShape& shape, ConstMatrixView x,
                           std::span<const uint8_t> key_mask, bool training, uint64_t seed,
                           TransformerCache& cache) const {
+  if (cache.blocks.size() != blocks_.size()) {
+    throw Error("nn: Transformer cache made for " + std::to_string(cache.blocks.size()) +
+                " blocks, the stack has " + std::to_string(blocks_.size()));
+  }
   const DropoutConfig dropout{config_.dropout, training};
   ConstMatrixView in = x;
   for (size_t l = 0; l < blocks_.size(); ++l) {

@@ -11,15 +11,8 @@
 namespace apb::nn {
 namespace {
 
+using testing::LeftPadMask;
 using testing::RandomMatrix;
-
-// Left-padded sequences: sequence b has `valid[b]` real tokens at its end.
-std::vector<uint8_t> LeftPadMask(const std::vector<int>& valid, int64_t seq_len) {
-  std::vector<uint8_t> mask;
-  for (int v : valid)
-    for (int64_t t = 0; t < seq_len; ++t) mask.push_back(t >= seq_len - v ? 1 : 0);
-  return mask;
-}
 
 // The naive oracle, in double: scores, masked softmax, weighted sum of v.
 RowMatrix NaiveAttention(const AttentionShape& s, const RowMatrix& qkv,

@@ -121,4 +121,13 @@ inline bool BitEqual(std::span<const float> a, std::span<const float> b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size_bytes()) == 0;
 }
 
+// A key mask (batch * seq_len) of left-padded sequences: sequence b has its valid[b] real
+// tokens at its end (1), padding before them (0).
+inline std::vector<uint8_t> LeftPadMask(const std::vector<int>& valid, int64_t seq_len) {
+  std::vector<uint8_t> mask;
+  for (int v : valid)
+    for (int64_t t = 0; t < seq_len; ++t) mask.push_back(t >= seq_len - v ? 1 : 0);
+  return mask;
+}
+
 }  // namespace apb::nn::testing

@@ -10,14 +10,8 @@
 namespace apb::nn {
 namespace {
 
+using testing::LeftPadMask;
 using testing::RandomMatrix;
-
-std::vector<uint8_t> LeftPadMask(const std::vector<int>& valid, int64_t seq_len) {
-  std::vector<uint8_t> mask;
-  for (int v : valid)
-    for (int64_t t = 0; t < seq_len; ++t) mask.push_back(t >= seq_len - v ? 1 : 0);
-  return mask;
-}
 
 // Weights large enough that every branch matters (GPT-2's 0.02 would hide a wrong branch
 // under the residual's identity).
@@ -47,6 +41,7 @@ TEST_P(BlockGradTest, BackwardMatchesFiniteDifferences) {
   block.Backward(View(x), View(c), cache, scratch, View(dx));
   testing::GradCheck opt;
   opt.max_checks = 400;
+  opt.eps = 2e-3;  // one-sided differences of a 48-output float loss agree better at a larger step
   testing::ExpectGradient(params.values(), params.grads(), loss, opt, "params");
   testing::ExpectGradient({x.data(), size_t(x.size())}, {dx.data(), size_t(dx.size())}, loss, opt,
                           "d_x");

@@ -10,14 +10,8 @@
 namespace apb::nn {
 namespace {
 
+using testing::LeftPadMask;
 using testing::RandomMatrix;
-
-std::vector<uint8_t> LeftPadMask(const std::vector<int>& valid, int64_t seq_len) {
-  std::vector<uint8_t> mask;
-  for (int v : valid)
-    for (int64_t t = 0; t < seq_len; ++t) mask.push_back(t >= seq_len - v ? 1 : 0);
-  return mask;
-}
 
 struct Stack {
   ParamSet params;
