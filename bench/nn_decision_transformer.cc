@@ -21,14 +21,10 @@ namespace {
 
 void BM_DtTrainStep(benchmark::State& state) {
   tbb::global_control ctl(tbb::global_control::max_allowed_parallelism, state.range(1));
-  DecisionTransformerConfig config;
+  DecisionTransformerConfig config;  // the defaults are Meta-DT's cheetah-vel shapes
   config.state_dim = 20;
   config.act_dim = 6;
-  config.context_dim = 16;
-  config.horizon = 20;
-  config.prompt_length = 5;
   config.max_timestep = 200;
-  config.transformer = {128, 3, 512, 0.1f};
   ParamSet params;
   const int group = params.AddGroup("dt");
   DecisionTransformer dt(params, "dt", config, group);
