@@ -2,10 +2,11 @@
 // masked MSE, backward, clipping 0.25, AdamW) at the shapes of its cheetah-vel configuration:
 // batch 128 sequences of K = 20 steps behind a prompt of 5 (75 tokens each), width 128,
 // 3 layers, 1 head, MLP 512, dropout 0.1, state 20, action 6, z 16; random data, every step
-// valid. Arguments: batch, threads. Counters: steps/s, tokens/s (batch x 75 per step), params and the
-// transformer's GEMM GFLOP/s (3 x its forward flops: forward, input and weight gradients;
-// the embeddings and the head are timed but not counted). The PyTorch peer of the same model,
-// bench/peers/dt_train_torch.py, runs next to it in scripts/bench_dt.
+// valid. Arguments: batch, threads. Counters: steps/s, tokens/s (batch x 75 per step), params
+// (to compare with the peer's) and the transformer's GEMM GFLOP/s (3 x its forward flops:
+// forward, input and weight gradients; the embeddings and the head are timed but not counted).
+// The PyTorch peer of the same model, bench/peers/dt_train_torch.py, runs next to it in
+// scripts/bench_dt.
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 

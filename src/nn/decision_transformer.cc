@@ -150,7 +150,8 @@ void DecisionTransformer::EmbedMain(const DtSegment& seg, DtCache& k) const {
   embed_state_.Forward(Rows(k.cat, n, 2 * zd), n, Rows(k.e_s, n, c));
   embed_return_.Forward(seg.returns_to_go, n, Rows(k.e_r, n, c));
   embed_action_.Forward(seg.actions, n, Rows(k.e_a, n, c));
-  for (RowMatrix* e : {&k.e_r, &k.e_s, &k.e_a}) embed_timestep_.AddForward(seg.timesteps, Rows(*e, n, c));
+  for (RowMatrix* e : {&k.e_r, &k.e_s, &k.e_a})
+    embed_timestep_.AddForward(seg.timesteps, Rows(*e, n, c));
   Interleave(k.e_r, k.e_s, k.e_a, n, c, k.tokens.data());
   embed_ln_.Forward(Rows(k.tokens, 3 * n, c), Rows(k.tokens_ln, 3 * n, c), k.ln_stats);
 }
@@ -276,12 +277,14 @@ void DecisionTransformer::BackwardMain(const DtSegment& seg, DtCache& k) {
   embed_ln_.Backward(Rows(k.tokens, 3 * n, c), Rows(k.tokens_ln, 3 * n, c), k.ln_stats,
                      Rows(k.d_tokens, 3 * n, c));
   Deinterleave(k.d_tokens.data(), n, c, k.e_r, k.e_s, k.e_a);  // e_* reused as their gradients
-  for (RowMatrix* e : {&k.e_r, &k.e_s, &k.e_a}) embed_timestep_.Backward(seg.timesteps, Rows(*e, n, c));
+  for (RowMatrix* e : {&k.e_r, &k.e_s, &k.e_a})
+    embed_timestep_.Backward(seg.timesteps, Rows(*e, n, c));
   embed_return_.Backward(seg.returns_to_go, Rows(k.e_r, n, c), n, 1.0f, true, nullptr);
   embed_action_.Backward(seg.actions, Rows(k.e_a, n, c), n, 1.0f, true, nullptr);
   MatrixView d_cat = Rows(k.d_cat, n, 2 * zd);
   embed_state_.Backward(Rows(k.cat, n, 2 * zd), Rows(k.e_s, n, c), n, 1.0f, true, &d_cat);
-  SplitColumns(d_cat, {Rows(k.s_enc, n, zd), MatrixView{nullptr, n, zd}});  // z is the frozen world model's
+  // z comes from the frozen world model: its columns' gradient is not needed
+  SplitColumns(d_cat, {Rows(k.s_enc, n, zd), MatrixView{nullptr, n, zd}});
   state_encoder_.Backward(seg.states, Rows(k.s_enc, n, zd), n, 1.0f, true, nullptr);
 }
 

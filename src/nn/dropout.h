@@ -1,7 +1,8 @@
 // Inverted dropout (torch.nn.Dropout): in training each element is kept with probability 1 - p
 // and scaled by 1 / (1 - p), so its expectation is unchanged; at evaluation it is the identity.
 // Row r of a call draws from its own stream Rng(seed, r) (32 bits per element), so the mask
-// depends on (seed, row, column) only, never on the thread split (Meta-DT's dropout 0.1, per-row random streams).
+// depends on (seed, row, column) only, never on the thread split (Meta-DT's dropout 0.1 with
+// per-row random streams).
 // The caller passes a fresh seed per call site and step (DropoutSeed).
 #pragma once
 

@@ -94,7 +94,8 @@ TEST(Attention, MaskHidesPaddedAndFutureTokens) {
   RowMatrix changed = qkv;
   for (int64_t i = 0; i < 3 * s.dim; ++i) changed(7, i) += 5.0f;
   AttentionForward(s, View(changed), mask, {}, 0, View(out), cache);
-  EXPECT_TRUE(testing::BitEqual({out.data(), size_t(out.size())}, {base.data(), size_t(base.size())}));
+  EXPECT_TRUE(
+      testing::BitEqual({out.data(), size_t(out.size())}, {base.data(), size_t(base.size())}));
   // a future token: t = 4 of sequence 0 changes rows 4, 5 only
   changed = qkv;
   for (int64_t i = 0; i < 3 * s.dim; ++i) changed(4, i) -= 3.0f;
@@ -120,7 +121,8 @@ TEST(Attention, BitIdenticalOnOneAndTwoThreads) {
   for (int threads : {1, 2}) {
     tbb::global_control ctl(tbb::global_control::max_allowed_parallelism, threads);
     Rng rng(5);
-    RowMatrix qkv = RandomMatrix(s.rows(), 3 * s.dim, rng), d_out = RandomMatrix(s.rows(), s.dim, rng);
+    RowMatrix qkv = RandomMatrix(s.rows(), 3 * s.dim, rng);
+    RowMatrix d_out = RandomMatrix(s.rows(), s.dim, rng);
     RowMatrix out(s.rows(), s.dim), d_qkv(s.rows(), 3 * s.dim);
     std::vector<int> valid;
     for (int b = 0; b < s.batch; ++b) valid.push_back(1 + (b * 7) % s.seq_len);
@@ -128,8 +130,9 @@ TEST(Attention, BitIdenticalOnOneAndTwoThreads) {
     AttentionCache cache = MakeAttentionCache(s.rows(), s.seq_len);
     AttentionForward(s, View(qkv), mask, dropout, 9, View(out), cache);
     AttentionBackward(s, View(qkv), dropout, View(d_out), cache, View(d_qkv));
-    result[threads - 1].assign(out.data(), out.data() + out.size());
-    result[threads - 1].insert(result[threads - 1].end(), d_qkv.data(), d_qkv.data() + d_qkv.size());
+    auto& r = result[threads - 1];
+    r.assign(out.data(), out.data() + out.size());
+    r.insert(r.end(), d_qkv.data(), d_qkv.data() + d_qkv.size());
   }
   EXPECT_TRUE(testing::BitEqual(result[0], result[1]));
 }

@@ -75,7 +75,8 @@ TEST(TransformerBlock, ForwardMatchesNaiveComposition) {
       for (int64_t i = 0; i < in.cols(); ++i) mean += in(r, i) / double(in.cols());
       for (int64_t i = 0; i < in.cols(); ++i) var += (in(r, i) - mean) * (in(r, i) - mean);
       const double rstd = 1.0 / std::sqrt(var / in.cols() + 1e-5);
-      for (int64_t i = 0; i < in.cols(); ++i) out(r, i) = float((in(r, i) - mean) * rstd * w[i] + b[i]);
+      for (int64_t i = 0; i < in.cols(); ++i)
+        out(r, i) = float((in(r, i) - mean) * rstd * w[i] + b[i]);
     }
     return out;
   };
