@@ -24,6 +24,15 @@ add_library(apb_nn STATIC
   stacked_affine.cc
   tanh_gaussian.cc
   twin_critic.cc
+  # the transformer of Meta-DT
+  attention.cc
+  decision_transformer.cc
+  dropout.cc
+  dt_train_step.cc
+  embedding.cc
+  layer_norm.cc
+  transformer.cc
+  transformer_block.cc
 )
 target_link_libraries(apb_nn PUBLIC apb_common apb_dist Eigen3::Eigen TBB::tbb)
 target_compile_options(apb_nn PRIVATE -Wno-maybe-uninitialized)  # false positives in GCC 12 AVX-512 intrinsics under Eigen
