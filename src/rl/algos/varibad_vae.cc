@@ -10,9 +10,6 @@ namespace {
 
 constexpr uint64_t kInitStream = 0x7ae0'0000;
 
-nn::ConstMatrixView Rows(const nn::RowMatrix& m, int64_t r0, int64_t n) {
-  return {m.data() + r0 * m.cols(), n, m.cols()};
-}
 nn::MatrixView Rows(nn::RowMatrix& m, int64_t r0, int64_t n) {
   return {m.data() + r0 * m.cols(), n, m.cols()};
 }
