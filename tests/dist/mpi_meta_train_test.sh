@@ -31,19 +31,7 @@ for np in 2 3; do
   grep -q "# $np MPI ranks" "$work/np$np.log" || fail "the $np-rank run did not run on $np ranks"
   cmp "$work/one/curve.csv" "$work/np$np/curve.csv" || {
     diff "$work/one/curve.csv" "$work/np$np/curve.csv" | head; fail "curves differ with $np ranks"; }
-  /usr/bin/python3 - "$work/one/backbone.h5" "$work/np$np/backbone.h5" <<'PY'
-import sys
-import h5py
-import numpy as np
-a, b = (h5py.File(p, "r") for p in sys.argv[1:3])
-names = []
-a.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
-assert names, "no datasets in backbone.h5"
-for n in names:
-    if n not in b or not np.array_equal(a[n][()], b[n][()]):
-        sys.exit(f"FAIL: dataset {n} differs in {sys.argv[2]}")
-print(f"mpi_meta_train_test: {sys.argv[2]}: {len(names)} datasets and the curve are identical")
-PY
+  /usr/bin/python3 "$(dirname "$0")/../tool/same_h5_datasets.py" "$work/one/backbone.h5" "$work/np$np/backbone.h5"
 done
 
 # refusals: they must name the problem and end every rank (timeout in ctest: never hang)

@@ -51,18 +51,7 @@ same_as_full() {
   for f in curve.csv meta_train.csv ood_curve.csv; do
     cmp "$work/full/$f" "$1/$f" || { diff "$work/full/$f" "$1/$f" | head; fail "$f differs in $1"; }
   done
-  /usr/bin/python3 - "$work/full/policy.h5" "$1/policy.h5" <<'PY'
-import sys
-import h5py
-import numpy as np
-a, b = (h5py.File(p, "r") for p in sys.argv[1:3])
-names = []
-a.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
-assert names, "no datasets in the policy file"
-for n in names:
-    if not np.array_equal(a[n][()], b[n][()]):
-        sys.exit(f"FAIL: policy dataset {n} differs in {sys.argv[2]}")
-PY
+  /usr/bin/python3 "$(dirname "$0")/same_h5_datasets.py" "$work/full/policy.h5" "$1/policy.h5"
 }
 
 start_and_kill "$work/a"

@@ -49,16 +49,5 @@ grep -q "resumed from" "$work/a.resumed.log" || fail "the resume did not load th
 for f in curve.csv adaptation.csv; do
   cmp "$work/full/$f" "$work/a/$f" || fail "$f differs after the resume"
 done
-/usr/bin/python3 - "$work/full/policy.h5" "$work/a/policy.h5" <<'PY'
-import sys
-import h5py
-import numpy as np
-a, b = (h5py.File(p, "r") for p in sys.argv[1:3])
-names = []
-a.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
-assert names, "no datasets in the policy file"
-for n in names:
-    if not np.array_equal(a[n][()], b[n][()]):
-        sys.exit(f"FAIL: policy dataset {n} differs")
-PY
+/usr/bin/python3 "$(dirname "$0")/same_h5_datasets.py" "$work/full/policy.h5" "$work/a/policy.h5"
 echo "pearl_resume_test: passed"

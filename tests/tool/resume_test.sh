@@ -41,19 +41,7 @@ same_as_full() {
   grep -q "resumed from" "$1.resumed.log" || fail "resume in $1 did not load the checkpoint"
   cmp "$work/full/curve.csv" "$1/curve.csv" || {
     diff "$work/full/curve.csv" "$1/curve.csv" | head; fail "curves differ in $1"; }
-  /usr/bin/python3 - "$work/full/policy.h5" "$1/policy.h5" <<'PY'
-import sys
-import h5py
-import numpy as np
-a, b = (h5py.File(p, "r") for p in sys.argv[1:3])
-names = []
-a.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
-assert names, "no datasets in the policy file"
-for n in names:
-    if not np.array_equal(a[n][()], b[n][()]):
-        sys.exit(f"FAIL: policy dataset {n} differs in {sys.argv[2]}")
-print(f"resume_test: {sys.argv[2]}: {len(names)} policy datasets and the curve are identical")
-PY
+  /usr/bin/python3 "$(dirname "$0")/same_h5_datasets.py" "$work/full/policy.h5" "$1/policy.h5"
 }
 
 start_and_kill "$work/a"
