@@ -8,7 +8,8 @@ import numpy as np
 from . import backbones, rates, runner, store
 from .machine import cpu_model, gemm_kernel, sha256
 
-BASELINES = "the Figure 5 meta-RL baselines (apb.md §10) are not implemented yet"
+BASELINES = ("the Figure 5 baselines are not units of the grid yet (apb maml, apb pearl and "
+             "apb varibad exist; Meta-DT does not)")
 
 
 class Hashes:

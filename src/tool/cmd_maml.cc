@@ -45,6 +45,9 @@ std::string PresetPath(const std::string& name) {
 rl::MamlRunConfig Config(const MamlFlags& f, const CLI::App& cmd) {
   rl::MamlRunConfig config;
   Preset preset = Preset::LoadWithOverrides(PresetPath(f.preset), f.run.sets, f.variant);
+  if (!f.preset.empty() && !preset.HasSection(f.variant))
+    throw Error("--preset " + preset.source() + ": no [" + f.variant + "] section for --variant " +
+                f.variant);
   ApplyPreset(preset, &config, f.variant);
   std::vector<std::string> others;
   for (const char* v : {"maml", "anil", "cavia"})

@@ -42,6 +42,8 @@ class Preset {
   // `ignored` sections (another command's part of a shared preset, e.g. "adapt").
   void CheckAllKeysUsed(const std::vector<std::string>& ignored = {}) const;
   const std::string& source() const { return source_; }
+  // Whether the file has a table [name] (a command that reads one of several sections checks).
+  bool HasSection(const std::string& name) const { return table_[name].is_table(); }
   // Throws apb::Error "<source>: key '<key>': <what>".
   [[noreturn]] void Fail(const std::string& key, const std::string& what) const;
 

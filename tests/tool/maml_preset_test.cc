@@ -22,6 +22,7 @@ TEST(MamlPresetTest, EveryBundledPresetValidatesForEveryVariant) {
     const bool repo_default = entry.path().stem().string().ends_with("repo-default");
     for (const std::string variant : {"maml", "anil", "cavia"}) {
       Preset preset = Preset::Load(entry.path().string());
+      EXPECT_TRUE(preset.HasSection(variant)) << entry.path() << " " << variant;  // apb maml needs it
       rl::MamlRunConfig c;
       ApplyPreset(preset, &c, variant);
       std::vector<std::string> others;
@@ -38,6 +39,13 @@ TEST(MamlPresetTest, EveryBundledPresetValidatesForEveryVariant) {
     }
   }
   EXPECT_GE(count, 2);
+}
+
+TEST(MamlPresetTest, APresetWithoutTheVariantsSectionSaysSo) {
+  const Preset preset = Preset::FromString("[anil]\ninner_lr = 0.1\n", "one.toml");
+  EXPECT_TRUE(preset.HasSection("anil"));
+  EXPECT_FALSE(preset.HasSection("maml"));  // `apb maml --variant maml` refuses it by name
+  EXPECT_FALSE(Preset::FromString("maml = 3\n", "two.toml").HasSection("maml"));
 }
 
 }  // namespace
