@@ -36,6 +36,10 @@ class Communicator {
   // Rank 0's bytes to every rank; data has the same size everywhere.
   virtual void Broadcast(std::span<std::byte> data) = 0;
   virtual void Barrier() = 0;
+  // Point to point, for what only two ranks exchange (a checkpoint's part): `data` to rank
+  // `to`, which takes it with ReceiveBytes(from). Any size; one process has no one to send to.
+  virtual void SendBytes(int to, std::span<const std::byte> data) = 0;
+  virtual std::vector<std::byte> ReceiveBytes(int from) = 0;
   // Prints "rank K of R: message" to stderr and ends the whole run with exit status 1.
   [[noreturn]] virtual void ReportFatal(const std::string& message) = 0;
 

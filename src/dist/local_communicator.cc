@@ -27,6 +27,11 @@ class LocalCommunicator : public Communicator {
   }
   void Broadcast(std::span<std::byte>) override {}
   void Barrier() override {}
+  void SendBytes(int, std::span<const std::byte>) override { APB_CHECK(false); }
+  std::vector<std::byte> ReceiveBytes(int) override {
+    APB_CHECK(false);
+    return {};
+  }
   [[noreturn]] void ReportFatal(const std::string& message) override {
     std::fprintf(stderr, "%s\n", message.c_str());
     std::exit(1);

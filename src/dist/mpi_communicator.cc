@@ -2,6 +2,7 @@
 // each rank calls MPI (oneTBB's workers never do), hence MPI_THREAD_FUNNELED.
 #include <mpi.h>
 
+#include <algorithm>
 #include <cstdio>
 
 #include "common/error.h"
@@ -57,6 +58,28 @@ class MpiCommunicator : public Communicator {
   }
   void Barrier() override { MPI_Barrier(MPI_COMM_WORLD); }
 
+  // The size first, then pieces of at most 1 GiB (MPI counts are ints).
+  void SendBytes(int to, std::span<const std::byte> data) override {
+    APB_CHECK(to >= 0 && to < size_ && to != rank_);
+    uint64_t size = data.size();
+    MPI_Send(&size, 1, MPI_UINT64_T, to, kBytesTag, MPI_COMM_WORLD);
+    for (size_t at = 0; at < data.size(); at += kPiece) {
+      const int n = static_cast<int>(std::min(kPiece, data.size() - at));
+      MPI_Send(data.data() + at, n, MPI_BYTE, to, kBytesTag, MPI_COMM_WORLD);
+    }
+  }
+  std::vector<std::byte> ReceiveBytes(int from) override {
+    APB_CHECK(from >= 0 && from < size_ && from != rank_);
+    uint64_t size = 0;
+    MPI_Recv(&size, 1, MPI_UINT64_T, from, kBytesTag, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+    std::vector<std::byte> data(size);
+    for (size_t at = 0; at < data.size(); at += kPiece) {
+      const int n = static_cast<int>(std::min(kPiece, data.size() - at));
+      MPI_Recv(data.data() + at, n, MPI_BYTE, from, kBytesTag, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+    }
+    return data;
+  }
+
   [[noreturn]] void ReportFatal(const std::string& message) override {
     std::fprintf(stderr, "rank %d of %d: %s\n", rank_, size_, message.c_str());
     std::fflush(stderr);
@@ -111,7 +134,8 @@ class MpiCommunicator : public Communicator {
     return true;
   }
 
-  static constexpr int kTag = 17;
+  static constexpr int kTag = 17, kBytesTag = 18;
+  static constexpr size_t kPiece = size_t{1} << 30;
   int rank_ = 0, size_ = 1;
   Block block_;
   std::span<const float> local_;

@@ -9,6 +9,7 @@
 
 #include "rl/training_run.h"
 #include "storage/hdf5.h"
+#include "storage/learner_blocks.h"
 
 namespace apb::rl {
 
@@ -18,6 +19,15 @@ void WriteVector(h5::File& f, const std::string& name, const std::vector<T>& v,
                  h5::Shape shape = {}) {
   if (shape.empty()) shape = {v.size()};
   f.Write<T>(name, std::span<const T>(v), shape);
+}
+
+// WriteVector of state with one row (or block of rows) per learner, marked so for checkpoints
+// split over MPI ranks (storage/learner_blocks.h).
+template <class T>
+void WriteLearnerRows(h5::File& f, const std::string& name, const std::vector<T>& v,
+                      h5::Shape shape = {}) {
+  WriteVector(f, name, v, std::move(shape));
+  storage::MarkLearnerRows(f, name);
 }
 
 // Reads dataset `name`, which must have exactly `shape`.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "rl/checkpoint_io.h"
 #include "rl/sim_state_file.h"
 #include "storage/hdf5.h"
 
@@ -126,7 +127,7 @@ EvalPoint Evaluator::Run(EvalPolicy& policy, int64_t step) {
 void Evaluator::Save(h5::File& f, const std::string& group) const {
   WriteSimState(f, group + "/sim", sim_->SaveState());
   const hsize_t n = action_rng_.size();
-  f.Write<uint64_t>(group + "/action_rng", PackStates(action_rng_), {n, 4});
+  WriteLearnerRows(f, group + "/action_rng", PackStates(action_rng_), {n, 4});
 }
 
 void Evaluator::Load(const h5::File& f, const std::string& group) {

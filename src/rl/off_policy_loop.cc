@@ -155,15 +155,17 @@ void OffPolicyLoop::StepOnce() {
 }
 
 void OffPolicyLoop::UpdateOnce() {
-  last_loss_ = learner_->Update(*replay_);
-  updates_ += sim_->num_envs();
+  last_loss_ = learner_->Update(*replay_);  // under MPI: of this rank's learners
+  updates_ += static_cast<int64_t>(config_.params.size());
 }
 
 EvalPoint OffPolicyLoop::Evaluate() {
   EvalPoint point = evaluator_->Run(*learner_, step_);
-  if (distributed()) {  // every rank's learners, in order, on rank 0
+  if (distributed()) {  // every rank's learners, in order, on every rank (as the checkpoint's)
     std::vector<double> all = comm_->GatherToRoot(point.returns);
-    if (comm_->rank() == 0) point.returns = std::move(all);
+    all.resize(config_.params.size());
+    comm_->Broadcast(std::as_writable_bytes(std::span<double>(all)));
+    point.returns = std::move(all);
   }
   return point;
 }
@@ -218,7 +220,6 @@ void OffPolicyLoop::SavePolicy(const std::string& path) const {
 }
 
 void OffPolicyLoop::WriteFinalFiles(const std::string& dir) const {
-  if (distributed()) return;  // each rank holds its learners' buffers only
   constexpr int64_t kStatesPerTask = 500;
   storage::StateSample s;
   s.num_tasks = replay_->num_tasks();
@@ -234,6 +235,12 @@ void OffPolicyLoop::WriteFinalFiles(const std::string& dir) const {
       const auto obs = b.obs().subspan(row * s.obs_dim, s.obs_dim);
       s.states.insert(s.states.end(), obs.begin(), obs.end());
     }
+  }
+  if (distributed()) {
+    // the buffers fill in lockstep, so every rank took the same count per task
+    s.states = comm_->GatherToRoot(s.states);
+    s.num_tasks = static_cast<int>(config_.params.size());
+    if (comm_->rank() > 0) return;
   }
   storage::WriteStateSample(dir + "/replay_states.h5", s);
 }

@@ -21,6 +21,10 @@
 #include "sim/batch_sim.h"
 #include "sim/registry.h"
 
+namespace apb::h5 {
+class File;
+}
+
 namespace apb::rl {
 
 struct OffPolicyConfig {
@@ -69,8 +73,10 @@ class OffPolicyLoop : public TrainingRun {
  public:
   // The learner must have been built for LearnerDimsFor(config, comm). With a communicator of
   // several ranks this process runs its block of the learners (dist/tree_sum.h: BlockOfRank);
-  // rank 0's curve holds every learner's returns. Checkpoints, the transition sink and the
-  // final replay sample are one-process features for now.
+  // every rank's curve holds every learner's returns. Checkpoints are collective: every rank
+  // calls SaveCheckpoint and LoadCheckpoint, and rank 0 alone writes or reads the file (the
+  // one a single process would write; the path and run are rank 0's). The transition sink is
+  // a one-process feature for now.
   OffPolicyLoop(const OffPolicyConfig& config, std::unique_ptr<OffPolicyLearner> learner,
                 dist::Communicator* comm = nullptr);
   ~OffPolicyLoop() override;
@@ -94,7 +100,7 @@ class OffPolicyLoop : public TrainingRun {
   }
   void SavePolicy(const std::string& path) const override;
   // DIR/replay_states.h5: up to 500 states of every learner's replay buffer, evenly spaced
-  // through it (the inputs of `apb coverage`).
+  // through it (the inputs of `apb coverage`). Collective over MPI ranks; rank 0 writes.
   void WriteFinalFiles(const std::string& dir) const override;
   std::string TimingSummary() const override;
 
@@ -121,6 +127,9 @@ class OffPolicyLoop : public TrainingRun {
   double evaluation_seconds() const { return eval_seconds_; }
 
  private:
+  // The checkpoint's contents below the header, for this process's learners.
+  void WriteState(h5::File& f) const;
+  void ReadState(const h5::File& f);
   void StepOnce();
   void SelectActions();
   void UpdateOnce();

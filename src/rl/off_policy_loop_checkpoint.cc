@@ -9,6 +9,9 @@
 //   learner/...  networks, optimisers, streams of the algorithm (OffPolicyLearner::Save)
 // The loop's own part is read and checked before anything changes; the components then load
 // in turn, and a failure among them leaves the loop unusable (the caller builds a new one).
+// Learner-indexed state is marked (storage/learner_blocks.h): over MPI ranks each rank writes
+// its part into memory and rank 0 merges the parts into the file one process would write;
+// resuming, rank 0 cuts every rank's part out of that file, whatever the ranks that wrote it.
 #include <filesystem>
 #include <sstream>
 
@@ -17,6 +20,7 @@
 #include "rl/checkpoint_io.h"
 #include "rl/off_policy_loop.h"
 #include "rl/sim_state_file.h"
+#include "storage/learner_blocks.h"
 
 namespace apb::rl {
 namespace {
@@ -40,35 +44,7 @@ std::string FirstDifference(const std::string& a, const std::string& b) {
   return out.str();
 }
 
-}  // namespace
-
-void OffPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
-  if (distributed())
-    throw Error("checkpoint " + path + ": runs over several MPI ranks write no checkpoints yet");
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
-    WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
-    WriteVector(f, "loop/step", std::vector<int64_t>{step_});
-    WriteVector(f, "loop/updates", std::vector<int64_t>{updates_});
-    WriteVector(f, "loop/last_loss", std::vector<double>{last_loss_});
-    WriteVector(f, "loop/episodes", episodes_);
-    WriteVector(f, "loop/block_start", block_start_);
-    const hsize_t n = episodes_.size();
-    WriteVector(f, "loop/explore_rng", PackStates(explore_rng_), {n, 4});
-    WriteCurve(f, "loop", curve_, n);
-    WriteSimState(f, "sim", sim_->SaveState());
-    evaluator_->Save(f, "eval");
-    replay_->Save(f, "replay");
-    learner_->Save(f, "learner");
-    f.Close();
-  });
-}
-
-void OffPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription& run) {
-  if (distributed())
-    throw Error("--resume: runs over several MPI ranks cannot resume from " + path + " yet");
-  if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
-  const h5::File f = h5::File::OpenReadOnly(path);
+void CheckHeader(const h5::File& f, const RunDescription& run) {
   const std::string format = f.ReadStringAttribute("/", "format");
   if (format != kFormat) f.Fail("/", "format '" + format + "' is not a run checkpoint");
   const int64_t version = f.ReadIntAttribute("/", "format_version");
@@ -81,6 +57,90 @@ void OffPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription
     f.Fail("/", "written by a different run configuration: " +
                     FirstDifference(saved, run.identity));
   }
+}
+
+std::string PartName(const std::string& path, int rank) {
+  return path + " (rank " + std::to_string(rank) + "'s part)";
+}
+
+}  // namespace
+
+void OffPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
+  if (!distributed()) {
+    WriteAtomically(path, [&](const std::string& tmp) {
+      h5::File f = h5::File::Create(tmp);
+      WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
+      WriteState(f);
+      f.Close();
+    });
+    return;
+  }
+  h5::File mine = h5::File::CreateInMemory(PartName(path, comm_->rank()));
+  WriteState(mine);
+  if (comm_->rank() > 0) {
+    comm_->SendBytes(0, mine.Image());
+    return;
+  }
+  const int64_t total = static_cast<int64_t>(config_.params.size());
+  WriteAtomically(path, [&](const std::string& tmp) {
+    h5::File f = h5::File::Create(tmp);
+    WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
+    storage::LearnerBlockMerger merger(&f, total);
+    merger.Add(mine, block_.lo, block_.size());
+    for (int r = 1; r < comm_->size(); ++r) {
+      const std::vector<std::byte> bytes = comm_->ReceiveBytes(r);
+      const dist::Block b = dist::BlockOfRank(r, comm_->size(), total);
+      merger.Add(h5::File::OpenImage(bytes, PartName(path, r)), b.lo, b.size());
+    }
+    merger.Finish();
+    f.Close();
+  });
+}
+
+void OffPolicyLoop::WriteState(h5::File& f) const {
+  WriteVector(f, "loop/step", std::vector<int64_t>{step_});
+  WriteVector(f, "loop/updates", std::vector<int64_t>{updates_});
+  WriteVector(f, "loop/last_loss", std::vector<double>{last_loss_});
+  storage::MarkRankZero(f, "loop/last_loss");
+  WriteLearnerRows(f, "loop/episodes", episodes_);
+  WriteLearnerRows(f, "loop/block_start", block_start_);
+  const hsize_t n = episodes_.size();
+  WriteLearnerRows(f, "loop/explore_rng", PackStates(explore_rng_), {n, 4});
+  WriteCurve(f, "loop", curve_, config_.params.size());
+  WriteSimState(f, "sim", sim_->SaveState());
+  evaluator_->Save(f, "eval");
+  replay_->Save(f, "replay");
+  learner_->Save(f, "learner");
+}
+
+void OffPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription& run) {
+  if (!distributed()) {
+    if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
+    const h5::File f = h5::File::OpenReadOnly(path);
+    CheckHeader(f, run);
+    ReadState(f);
+    return;
+  }
+  if (comm_->rank() > 0) {
+    const std::vector<std::byte> bytes = comm_->ReceiveBytes(0);
+    ReadState(h5::File::OpenImage(bytes, PartName(path, comm_->rank())));
+    return;
+  }
+  if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
+  const h5::File f = h5::File::OpenReadOnly(path);
+  CheckHeader(f, run);
+  const int64_t total = static_cast<int64_t>(config_.params.size());
+  auto part_of = [&](int r) {
+    const dist::Block b = dist::BlockOfRank(r, comm_->size(), total);
+    h5::File part = h5::File::CreateInMemory(PartName(path, r));
+    storage::ExtractLearnerBlock(f, total, b.lo, b.size(), &part);
+    return part.Image();
+  };
+  for (int r = 1; r < comm_->size(); ++r) comm_->SendBytes(r, part_of(r));
+  ReadState(h5::File::OpenImage(part_of(0), PartName(path, 0)));
+}
+
+void OffPolicyLoop::ReadState(const h5::File& f) {
   // the loop's own state, read and checked first
   const hsize_t n = episodes_.size();
   const int64_t step = ReadVector<int64_t>(f, "loop/step", {1})[0];
@@ -95,7 +155,7 @@ void OffPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription
   auto episodes = ReadVector<int64_t>(f, "loop/episodes", {n});
   auto block_start = ReadVector<int64_t>(f, "loop/block_start", {n});
   const auto explore = ReadVector<uint64_t>(f, "loop/explore_rng", {n, 4});
-  std::vector<EvalPoint> curve = ReadCurve(f, "loop", n);
+  std::vector<EvalPoint> curve = ReadCurve(f, "loop", config_.params.size());
   const sim::BatchSimState train_sim = ReadSimState(f, "sim", *sim_);
 
   // then the components, each all-or-nothing for itself

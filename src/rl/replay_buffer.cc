@@ -139,6 +139,7 @@ void MultiTaskReplay::Save(h5::File& f, const std::string& group) const {
     f.Write<uint8_t>(g + "/terminated", b.terminated().first(rows), {hr});
     f.Write<uint8_t>(g + "/truncated", b.truncated().first(rows), {hr});
   }
+  storage::MarkLearnerGroups(f, group);  // children named by learner
 }
 
 void MultiTaskReplay::Load(const h5::File& f, const std::string& group) {

@@ -6,12 +6,13 @@ namespace apb::rl {
 
 void WriteSimState(h5::File& f, const std::string& g, const sim::BatchSimState& s) {
   const hsize_t n = s.episode_steps.size();
-  WriteVector(f, g + "/data", s.data, {n, static_cast<hsize_t>(s.data_bytes)});
-  WriteVector(f, g + "/rng", s.rng, {n, 4});
-  WriteVector(f, g + "/episode_steps", s.episode_steps);
-  WriteVector(f, g + "/episode_sum", s.episode_sum);
-  WriteVector(f, g + "/obs", s.obs, {n, s.obs.size() / n});
-  WriteVector(f, g + "/instability_resets", s.instability_resets);
+  // the environments belong to the learners, learner-major
+  WriteLearnerRows(f, g + "/data", s.data, {n, static_cast<hsize_t>(s.data_bytes)});
+  WriteLearnerRows(f, g + "/rng", s.rng, {n, 4});
+  WriteLearnerRows(f, g + "/episode_steps", s.episode_steps);
+  WriteLearnerRows(f, g + "/episode_sum", s.episode_sum);
+  WriteLearnerRows(f, g + "/obs", s.obs, {n, s.obs.size() / n});
+  WriteLearnerRows(f, g + "/instability_resets", s.instability_resets);
 }
 
 sim::BatchSimState ReadSimState(const h5::File& f, const std::string& g,

@@ -10,5 +10,6 @@ add_library(apb_storage STATIC
   dataset_reader.cc
   minari.cc
   param_checkpoint.cc
+  learner_blocks.cc
 )
 target_link_libraries(apb_storage PUBLIC apb_common apb_nn hdf5::hdf5)

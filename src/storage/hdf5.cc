@@ -1,6 +1,7 @@
 #include "storage/hdf5.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cstdio>
 #include <exception>
 
@@ -143,6 +144,103 @@ File File::OpenReadWrite(const std::string& path) {
   File f(path, Id(id, H5Fclose), true);
   f.checksummed_ = ReadsAsChecksummed(f);
   return f;
+}
+
+namespace {
+
+// The library's default format: a 1.10 superblock marks a file open for writing, and the image
+// of one (taken while it is open: it has no other life) would not open again. Parts live in
+// memory and travel between ranks only; their values keep their CRCs.
+Id InMemoryAccessList() {
+  Id fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  if (!fapl.valid() || H5Pset_fapl_core(fapl.get(), 1 << 20, /*backing_store=*/0) < 0)
+    throw Error("hdf5: cannot set up an in-memory file");
+  return fapl;
+}
+
+// What HDF5 calls an in-memory file: unique among the open ones, and no path (HDF5 looks at
+// the directories of a path even with no file behind it).
+std::string InMemoryName() {
+  static std::atomic<uint64_t> count{0};
+  return "apb-in-memory-" + std::to_string(count++);
+}
+
+}  // namespace
+
+File File::CreateInMemory(const std::string& name) {
+  SetUpHdf5();
+  Id fapl = InMemoryAccessList();
+  hid_t id = H5Fcreate(InMemoryName().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get());
+  if (id < 0) throw Error("hdf5: " + name + ": cannot create an in-memory file");
+  File f(name, Id(id, H5Fclose), true);
+  f.WriteAttribute("/", "integrity", std::string(kIntegrity));
+  f.checksummed_ = true;
+  return f;
+}
+
+File File::OpenImage(std::span<const std::byte> image, const std::string& name) {
+  SetUpHdf5();
+  Id fapl = InMemoryAccessList();
+  if (H5Pset_file_image(fapl.get(), const_cast<std::byte*>(image.data()), image.size()) < 0)
+    throw Error("hdf5: " + name + ": cannot take the file's bytes");
+  hid_t id = H5Fopen(InMemoryName().c_str(), H5F_ACC_RDONLY, fapl.get());
+  if (id < 0) throw Error("hdf5: " + name + ": cannot open (not an HDF5 file, or corrupt)");
+  File f(name, Id(id, H5Fclose), false);
+  f.checksummed_ = ReadsAsChecksummed(f);
+  return f;
+}
+
+std::vector<std::byte> File::Image() const {
+  if (H5Fflush(id(), H5F_SCOPE_LOCAL) < 0) Fail("/", "cannot flush the file");
+  const ssize_t size = H5Fget_file_image(id(), nullptr, 0);
+  if (size < 0) Fail("/", "cannot take the file's image");
+  std::vector<std::byte> bytes(static_cast<size_t>(size));
+  if (H5Fget_file_image(id(), bytes.data(), bytes.size()) != size)
+    Fail("/", "cannot take the file's image");
+  return bytes;
+}
+
+namespace {
+
+struct Listing {
+  hid_t file;
+  std::vector<std::string>*datasets, *groups;
+  bool failed = false;
+};
+
+herr_t ListOne(hid_t, const char* name, const H5L_info_t*, void* data) {
+  auto* l = static_cast<Listing*>(data);
+  Id obj(H5Oopen(l->file, name, H5P_DEFAULT), H5Oclose);
+  if (!obj.valid()) {
+    l->failed = true;
+    return -1;
+  }
+  const H5I_type_t type = H5Iget_type(obj.get());
+  if (type == H5I_DATASET) l->datasets->push_back(name);
+  if (type == H5I_GROUP) l->groups->push_back(name);
+  return 0;
+}
+
+}  // namespace
+
+void File::ListObjects(std::vector<std::string>* datasets, std::vector<std::string>* groups) const {
+  Listing l{id(), datasets, groups};
+  if (H5Lvisit(id(), H5_INDEX_NAME, H5_ITER_INC, ListOne, &l) < 0 || l.failed)
+    Fail("/", "cannot list the file's objects (corrupt?)");
+}
+
+std::string File::ElementType(const std::string& name) const {
+  Id ds = OpenDataset(name);
+  Id type(H5Dget_type(ds.get()), H5Tclose);
+  if (!type.valid()) Fail(name, "cannot read the dataset's type");
+  auto is = [&](hid_t t) { return H5Tequal(type.get(), t) > 0; };
+  if (is(Stored<float>::File())) return Stored<float>::kName;
+  if (is(Stored<double>::File())) return Stored<double>::kName;
+  if (is(Stored<int32_t>::File())) return Stored<int32_t>::kName;
+  if (is(Stored<int64_t>::File())) return Stored<int64_t>::kName;
+  if (is(Stored<uint8_t>::File())) return Stored<uint8_t>::kName;
+  if (is(Stored<uint64_t>::File())) return Stored<uint64_t>::kName;
+  Fail(name, "stored as " + TypeDescription(type.get()) + ", which apb does not read");
 }
 
 void File::Fail(const std::string& name, const std::string& what) const {

@@ -13,6 +13,7 @@
 
 #include <hdf5.h>
 
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -55,6 +56,12 @@ class File {
   // Both refuse anything but a regular file (a FIFO would block, a device never end).
   static File OpenReadOnly(const std::string& path);
   static File OpenReadWrite(const std::string& path);
+  // A writable file that lives in memory only (the part of a checkpoint that one MPI rank sends
+  // another); `name` stands for the path in errors. Image() is its bytes so far, and
+  // OpenImage reads such bytes back (copied) as a read-only file.
+  static File CreateInMemory(const std::string& name);
+  static File OpenImage(std::span<const std::byte> image, const std::string& name);
+  std::vector<std::byte> Image() const;
   File(File&&) noexcept = default;
   File& operator=(File&& o) noexcept;
   // A writable file not closed with Close() is closed here; a failure is printed and reported
@@ -77,6 +84,12 @@ class File {
   bool Exists(const std::string& name) const;
   // Shape of dataset `name`; throws if it is missing or not a dataset.
   Shape DatasetShape(const std::string& name) const;
+
+  // The names (no leading slash, in name order) of every dataset and every group in the file.
+  void ListObjects(std::vector<std::string>* datasets, std::vector<std::string>* groups) const;
+  // The element type of dataset `name` as the typed calls name it: "float32", "float64",
+  // "int32", "int64", "uint8" or "uint64"; throws naming the stored type for any other.
+  std::string ElementType(const std::string& name) const;
 
   // Writes dataset `name` (intermediate groups created) of `shape` from data (prod(shape)),
   // with its CRC.

@@ -8,6 +8,7 @@
 #include "common/error.h"
 #include "storage/finite.h"
 #include "storage/hdf5.h"
+#include "storage/learner_blocks.h"
 
 namespace apb::storage {
 namespace {
@@ -83,12 +84,15 @@ void WriteCheckpointEntries(h5::File& file, std::span<const CheckpointEntry> ent
     const nn::ParamSet& p = *e.params;
     for (const nn::TensorInfo& t : p.tensors()) {
       auto slab = [&](std::span<const float> s) { return s.subspan(t.offset, t.size); };
-      file.Write<float>(e.name + "/params/" + t.name, slab(p.values()), ToShape(t.shape));
+      const bool rows = e.stacked_over_learners && t.group != e.shared_group;
+      auto write = [&](const std::string& name, std::span<const float> values) {
+        file.Write<float>(name, slab(values), ToShape(t.shape));
+        if (rows) MarkLearnerRows(file, name);
+      };
+      write(e.name + "/params/" + t.name, p.values());
       if (e.adam == nullptr) continue;
-      file.Write<float>(e.name + "/adam/m/" + t.name, slab(std::as_const(*e.adam).m()),
-                        ToShape(t.shape));
-      file.Write<float>(e.name + "/adam/v/" + t.name, slab(std::as_const(*e.adam).v()),
-                        ToShape(t.shape));
+      write(e.name + "/adam/m/" + t.name, std::as_const(*e.adam).m());
+      write(e.name + "/adam/v/" + t.name, std::as_const(*e.adam).v());
     }
     if (e.adam == nullptr) continue;
     for (size_t g = 0; g < p.groups().size(); ++g) {
@@ -97,8 +101,9 @@ void WriteCheckpointEntries(h5::File& file, std::span<const CheckpointEntry> ent
                           std::span<const int64_t>(&step, 1), {1});
       const std::span<const int64_t> task_steps = e.adam->task_steps(static_cast<int>(g));
       if (!task_steps.empty()) {
-        file.Write<int64_t>(e.name + "/adam/task_steps/" + p.groups()[g].name, task_steps,
-                            {task_steps.size()});
+        const std::string name = e.name + "/adam/task_steps/" + p.groups()[g].name;
+        file.Write<int64_t>(name, task_steps, {task_steps.size()});
+        if (e.stacked_over_learners) MarkLearnerRows(file, name);
       }
     }
   }

@@ -29,6 +29,11 @@ struct CheckpointEntry {
   std::string name;             // e.g. "actor", "critic", "actor_target"
   nn::ParamSet* params = nullptr;   // required
   nn::Adam* adam = nullptr;         // optional: its moments and step counts travel too
+  // For checkpoints split over MPI ranks (storage/learner_blocks.h): the tensors of every
+  // group but shared_group are stacked over the learners (dimension 0), and so are the
+  // per-task Adam step counts; these are marked as learner rows.
+  bool stacked_over_learners = false;
+  int shared_group = -1;
 };
 
 // Writes `path` + ".tmp" and renames it to `path`, so a crash mid-write leaves any previous

@@ -26,14 +26,16 @@ struct MetaTrainFlags {
 
 constexpr uint64_t kTaskSamplerStream = 0x7a5c'5a3d;
 
-// What a run over several ranks cannot do yet: checkpoints, and so --resume.
-void CheckMultiRankFlags(const CLI::App& cmd, RunFlags* run) {
-  if (!run->resume.empty())
-    throw Error("--resume: runs over several MPI ranks write no checkpoints yet");
-  if (cmd.count("--checkpoint-every") && run->checkpoint_every > 0)
-    throw Error("--checkpoint-every: runs over several MPI ranks write no checkpoints yet "
-                "(pass --checkpoint-every 0, or run in one process)");
-  run->checkpoint_every = 0;
+// The ranks but 0 step their tasks and take part in every collective that rank 0's
+// RunWithOutput makes: the checkpoint's load and saves (rank 0 reads and writes the file), the
+// evaluations' gathers, the policy file's after each of them and the final replay sample's
+// (rank 0 writes them).
+void RunOtherRank(rl::OffPolicyLoop& loop, const RunFlags& run) {
+  if (!run.resume.empty()) loop.LoadCheckpoint("", {});
+  if (run.checkpoint_every > 0)
+    loop.set_checkpoint_hook(run.checkpoint_every, [&] { loop.SaveCheckpoint("", {}); });
+  loop.Run({}, [&](const rl::EvalPoint&) { loop.SavePolicy(""); });
+  loop.WriteFinalFiles("");
 }
 
 void Run(const MetaTrainFlags& f, CLI::App* cmd) {
@@ -63,21 +65,14 @@ void Run(const MetaTrainFlags& f, CLI::App* cmd) {
   ValidateFields(config, "apb meta-train");
 
   dist::Communicator& world = World();
-  RunFlags run = f.run;
-  if (world.size() > 1) CheckMultiRankFlags(*cmd, &run);
   const std::unique_ptr<rl::OffPolicyLoop> loop = rl::MakeTd3Loop(config, &world);
-  if (world.rank() > 0) {
-    // the other ranks step their tasks and take part in every collective: the evaluations'
-    // gathers, and the policy file's after each of them (rank 0 writes it)
-    loop->Run({}, [&](const rl::EvalPoint&) { loop->SavePolicy(""); });
-    return;
-  }
+  if (world.rank() > 0) return RunOtherRank(*loop, f.run);
   const RunOutput out =
-      RunOutput::For(RunDirectory(f.out, run), "meta-train", config, "backbone.h5");
+      RunOutput::For(RunDirectory(f.out, f.run), "meta-train", config, "backbone.h5");
   if (world.size() > 1)
     std::printf("# %d MPI ranks, %lld tasks each (rank 0 writes the run directory)\n",
                 world.size(), static_cast<long long>(world.BlockOf(config.loop.params.size()).size()));
-  RunWithOutput(*loop, out, run);
+  RunWithOutput(*loop, out, f.run);
 }
 
 }  // namespace

@@ -9,3 +9,4 @@ apb_add_test(storage_dataset_reader_test SOURCES dataset_reader_test.cc LIBS apb
 apb_add_test(storage_fuzz_test SOURCES fuzz_test.cc LIBS apb_rl)
 apb_add_test(storage_disk_full_test SOURCES disk_full_test.cc LIBS apb_rl)
 apb_add_test(storage_crc32c_test SOURCES crc32c_test.cc LIBS apb_storage)
+apb_add_test(storage_learner_blocks_test SOURCES learner_blocks_test.cc LIBS apb_storage)

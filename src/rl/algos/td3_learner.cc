@@ -178,12 +178,14 @@ namespace {
 
 std::vector<storage::CheckpointEntry> NetworkEntries(Td3& td3, nn::ApbPolicy* acting,
                                                 const std::string& g) {
+  // every tensor is stacked over the tasks but a shared backbone's
+  const int backbone = td3.config().shared_backbone ? td3.actor().backbone_group() : -1;
   std::vector<storage::CheckpointEntry> entries = {
-      {g + "/nn/actor", &td3.actor().params(), &td3.actor_adam()},
-      {g + "/nn/actor_target", &td3.actor_target().params(), nullptr},
-      {g + "/nn/critic", &td3.critic().params(), &td3.critic_adam()},
-      {g + "/nn/critic_target", &td3.critic_target().params(), nullptr}};
-  if (acting) entries.push_back({g + "/nn/acting", &acting->params(), nullptr});
+      {g + "/nn/actor", &td3.actor().params(), &td3.actor_adam(), true, backbone},
+      {g + "/nn/actor_target", &td3.actor_target().params(), nullptr, true, backbone},
+      {g + "/nn/critic", &td3.critic().params(), &td3.critic_adam(), true},
+      {g + "/nn/critic_target", &td3.critic_target().params(), nullptr, true}};
+  if (acting) entries.push_back({g + "/nn/acting", &acting->params(), nullptr, true, backbone});
   return entries;
 }
 
@@ -195,13 +197,13 @@ void Td3Learner::Save(h5::File& f, const std::string& g) const {
   WriteVector(f, g + "/num_updates", std::vector<int64_t>{td3_->num_updates()});
   WriteVector(f, g + "/frozen", FrozenFlags(td3.actor().params()));
   const hsize_t n = config_.td3.num_tasks;
-  WriteVector(f, g + "/rng/sample", PackStates(td3.sample_rngs()), {n, 4});
-  WriteVector(f, g + "/rng/noise", PackStates(td3.noise_rngs()), {n, 4});
+  WriteLearnerRows(f, g + "/rng/sample", PackStates(td3.sample_rngs()), {n, 4});
+  WriteLearnerRows(f, g + "/rng/noise", PackStates(td3.noise_rngs()), {n, 4});
   if (param_noise_) {
-    WriteVector(f, g + "/rng/adapt", PackStates(adapt_rng_), {n, 4});
+    WriteLearnerRows(f, g + "/rng/adapt", PackStates(adapt_rng_), {n, 4});
     std::vector<double> sigma;
     for (size_t k = 0; k < n; ++k) sigma.push_back(param_noise_->sigma(static_cast<int>(k)));
-    WriteVector(f, g + "/param_noise_sigma", sigma);
+    WriteLearnerRows(f, g + "/param_noise_sigma", sigma);
   }
 }
 
