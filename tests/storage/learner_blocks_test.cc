@@ -2,11 +2,10 @@
 
 #include <gtest/gtest.h>
 
-#include <functional>
 #include <string>
 #include <vector>
 
-#include "common/error.h"
+#include "storage/storage_test_util.h"
 
 namespace apb::storage {
 namespace {
@@ -58,15 +57,6 @@ void ExpectSameDatasets(const h5::File& a, const h5::File& b) {
         EXPECT_EQ(a.ReadStringAttribute(name, attr), b.ReadStringAttribute(name, attr));
     }
   }
-}
-
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 TEST(InMemoryFile, ImageReadsBackAsTheFile) {
