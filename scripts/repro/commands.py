@@ -2,7 +2,7 @@
 as working directory, so paths inside it are written relative to it)."""
 import os
 
-from .grid import EPISODE_STEPS, METHODS
+from .grid import BASELINES, EPISODE_STEPS, METHODS
 from .machine import ROOT
 
 
@@ -52,14 +52,40 @@ def bc(unit, settings, work, seed):
             *settings.bc_extra, "--out", rel(os.path.join(work, f"seed{seed}"))]
 
 
+def baseline(unit, settings, work, iterations=None):
+    """A baseline's run at its preset's budget (or `iterations`, for the calibration)."""
+    _, command, _ = BASELINES[unit.method]
+    variant = ["--variant", unit.method] if command == "maml" else []
+    budget = ["--iterations", str(iterations)] if iterations else []
+    return [command, *variant, "--preset", rel(unit.preset_file), "--seed", str(unit.seed),
+            *budget, "--out", rel(work)]
+
+
+def baseline_iterations(unit):
+    """Meta-iterations of a baseline's budget, from its preset: apb maml's steps per
+    environment over its two rollouts per iteration; apb pearl's iterations."""
+    import tomllib
+    with open(unit.preset_file, "rb") as f:
+        preset = tomllib.load(f)
+    if BASELINES[unit.method][1] == "maml":
+        section = preset[unit.method]
+        return int(section["steps"]) // (2 * int(section["rollout_steps"]))
+    return int(preset["iterations"])
+
+
 def training_command(unit, settings, work):
-    """The command of a unit that is one apb training run (meta, adapt, expert)."""
+    """The command of a unit that is one apb training run (meta, adapt, expert, baseline)."""
+    if unit.kind == "baseline":  # its preset holds its whole budget and schedule
+        return baseline(unit, settings, work)
     args = {"meta": meta, "adapt": adapt, "expert": expert}[unit.kind](unit, settings, work)
     return args[:-2] + list(settings.train_extra) + args[-2:]
 
 
 def planned_steps(unit, settings):
-    """Environment steps (per learner) the unit's training run ends at."""
+    """Environment steps (per learner) the unit's training run ends at; None for a baseline
+    (its last evaluation's step depends on its schedule)."""
+    if unit.kind == "baseline":
+        return None
     if unit.kind == "meta":
         return int(unit.experiment.meta["steps"])
     if unit.kind == "adapt":

@@ -5,8 +5,9 @@ Units: one meta-training run per meta-training family (its backbone serves every
 whose preset has the same [meta_train] section: cheetah-vel and cheetah-dir); per experiment,
 method (APB, APB random init, TD3 from scratch) and exploration protocol, one unit per seed
 group (`--seed G --seeds GROUP_SIZE`, independent streams per group); per experiment the BC
-expert (standard TD3 on the OOD task), APB-BC and the full model; the Figure 5 baselines as a
-slot that is not implemented yet.
+expert (standard TD3 on the OOD task), APB-BC and the full model; per experiment and Figure 5
+baseline that has a preset (data/presets/<command>/<experiment><suffix>.toml) one unit per seed,
+and a slot for the baselines the grid cannot run yet.
 """
 import dataclasses
 import os
@@ -20,6 +21,14 @@ METHODS = {  # name -> (label, apb adapt flag)
     "scratch": ("TD3 from scratch", "--scratch"),
 }
 PROTOCOLS = ("param", "action")
+BASELINES = {  # name -> (label, apb command, preset file suffix)
+    "maml": ("MAML-TRPO", "maml", ""),
+    "anil": ("ANIL", "maml", ""),
+    "cavia": ("CAVIA", "maml", ""),
+    "pearl": ("PEARL", "pearl", "-reduced"),
+}
+NOT_IN_GRID = ("VariBAD (`apb varibad`) evaluates on its training tasks only, no OOD test yet; "
+               "Meta-DT is not built beyond its transformer")
 EPISODE_STEPS = 200  # every family's horizon (apb.md §6)
 
 
@@ -37,6 +46,7 @@ class Settings:
     bc_eval_horizon: int = 200
     bc_seeds: int = 10
     bc_extra: tuple = ("--updates", "5000")  # 100 passes over the demonstrations (choice)
+    baseline_seeds: int = 3         # per baseline (issue 16-20: at least 3 at reduced budgets)
     train_extra: tuple = ()         # flags added to every training run (meta, adapt, expert)
 
 
@@ -59,7 +69,7 @@ class Experiment:
 @dataclasses.dataclass
 class Unit:
     id: str                         # also its folder under results/ and the work dir
-    kind: str                       # meta | adapt | expert | bc | baseline
+    kind: str                       # meta | adapt | expert | bc | baseline | slot
     experiment: Experiment
     deps: list
     method: str = ""                # adapt: apb|random|scratch; bc: apb|full
@@ -67,6 +77,14 @@ class Unit:
     seed: int = 0
     backbone: str = ""              # data/backbones/NAME.h5 this unit writes or reads
     expert_file: str = ""
+    preset_file: str = ""           # baseline: its own preset
+
+
+def baseline_preset(method, experiment):
+    """data/presets/<command>/<experiment><suffix>.toml of a baseline, or None."""
+    _, command, suffix = BASELINES[method]
+    path = os.path.join(ROOT, "data", "presets", command, experiment + suffix + ".toml")
+    return path if os.path.exists(path) else None
 
 
 def load_preset(path):
@@ -97,7 +115,7 @@ def paper_grid():
 
 def test_grid():
     """Two tiny experiments sharing one backbone, for the end-to-end test (seconds per unit)."""
-    s = Settings(seeds=4, group_size=2, meta_tasks=3,
+    s = Settings(seeds=4, group_size=2, meta_tasks=3, baseline_seeds=1,
                  expert=("--steps", "600", "--start-steps", "200", "--eval-every", "300",
                          "--eval-episodes", "1", "--seed", "7", "--batch", "32"),
                  bc_transitions=400, bc_seeds=2,
@@ -154,16 +172,22 @@ def build(kind="paper", backbones_dir=None):
             units.append(Unit(f"{exp.name}/bc/{mode}", "bc", exp, deps, mode,
                               backbone=meta.backbone, expert_file=expert_file))
 
-    # cheetah first: one meta-training, both adaptation experiments, then BC on both
+    def baseline_units(exp):
+        for method in BASELINES:
+            preset = baseline_preset(method, exp.name)
+            for seed in range(1, settings.baseline_seeds + 1 if preset else 1):
+                units.append(Unit(f"{exp.name}/{method}/seed{seed}", "baseline", exp, [],
+                                  method, seed=seed, preset_file=preset))
+        units.append(Unit(f"{exp.name}/baselines", "slot", exp, []))
+
+    # cheetah first: one meta-training, both adaptation experiments, BC and the baselines on
+    # both; then every other experiment in turn
     first = [e for e in experiments if backbone_name(experiments, e) == experiments[0].name]
-    for exp in first:
-        adapt_units(exp)
-    for exp in first:
-        bc_units(exp)
+    for stage in (adapt_units, bc_units, baseline_units):
+        for exp in first:
+            stage(exp)
     for exp in experiments:
         if exp not in first:
-            adapt_units(exp)
-            bc_units(exp)
-    for exp in experiments:
-        units.append(Unit(f"{exp.name}/baselines", "baseline", exp, []))
+            for stage in (adapt_units, bc_units, baseline_units):
+                stage(exp)
     return experiments, settings, units

@@ -6,10 +6,8 @@ import os
 import numpy as np
 
 from . import backbones, rates, runner, store
+from .grid import NOT_IN_GRID
 from .machine import cpu_model, gemm_kernel, sha256
-
-BASELINES = ("the Figure 5 baselines are not units of the grid yet (apb maml, apb pearl and "
-             "apb varibad exist; Meta-DT does not)")
 
 
 class Hashes:
@@ -44,6 +42,8 @@ def stale_check(unit, ctx, hashes):
                     _changed(record, "backbone", unit.backbone, hashes))
         if unit.kind == "expert":
             return _changed(record, "expert", unit.expert_file, hashes)
+        if unit.kind == "baseline":
+            return _changed(record, "preset_file", unit.preset_file, hashes)
         reason = None
         if unit.kind == "bc":
             reason = _changed(record, "expert", unit.expert_file, hashes)
@@ -58,8 +58,8 @@ def unit_states(ctx, units, hashes=None):
     hashes = hashes or Hashes()
     states = {}
     for unit in units:
-        if unit.kind == "baseline":
-            states[unit.id] = store.State("not implemented", BASELINES)
+        if unit.kind == "slot":
+            states[unit.id] = store.State("not implemented", NOT_IN_GRID)
             continue
         progress = runner.bc_progress(ctx.settings) if unit.kind == "bc" else store.work_progress
         s = store.classify(ctx.results_dir(unit), ctx.work_dir(unit),

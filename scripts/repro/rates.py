@@ -95,6 +95,22 @@ def calibrate_robot(ctx, exp, tmp):
     return out
 
 
+def calibrate_baselines(ctx, exp, units, tmp):
+    """Per baseline of `exp` (the robot's first experiment with baseline units): the wall of
+    one and of two meta-iterations at its preset, as seconds per iteration and fixed seconds
+    (start-up, the first collection, apb maml's test on the OOD task)."""
+    out, log = {}, os.path.join(tmp, "baselines.log")
+    for unit in units:
+        if unit.kind != "baseline" or unit.experiment is not exp or unit.seed != 1:
+            continue
+        walls = [_timed(ctx, commands.baseline(unit, ctx.settings, f"{tmp}/{unit.method}-{n}",
+                                               iterations=n) + ["--checkpoint-every", "0"], log)
+                 for n in (1, 2)]
+        per = max(walls[1] - walls[0], 1e-6)
+        out[unit.method] = {"s_per_iteration": per, "s_fixed": max(walls[0] - per, 0.0)}
+    return out
+
+
 def load_warning(results):
     """A line on how loaded the machine was while it calibrated (rates scale with it)."""
     robots = load(results)
@@ -107,10 +123,23 @@ def load_warning(results):
             "`scripts/reproduce calibrate --force`")
 
 
-def calibrate(ctx, robots_needed, force=False):
-    """Measures the robots not cached yet (all of `robots_needed` with force); returns all."""
+def calibrate(ctx, robots_needed, force=False, units=()):
+    """Measures the robots not cached yet (all of `robots_needed` with force), and the
+    baselines of `units` on robots whose calibration lacks them; returns all."""
     cached = {} if force else load(ctx.results)
     todo = [e for e in robots_needed if e.robot not in cached]
+    baseline_todo = [e for e in robots_needed if e not in todo and "baselines" not in
+                     cached[e.robot] and any(u.kind == "baseline" and u.experiment is e
+                                             for u in units)]
+    for exp in baseline_todo:
+        print(f"calibrating the baselines on {exp.robot} ({exp.name} presets, two short runs "
+              "each)...", flush=True)
+        tmp = tempfile.mkdtemp(prefix=f"apb-calibrate-{exp.robot}-")
+        try:
+            cached[exp.robot]["baselines"] = calibrate_baselines(ctx, exp, units, tmp)
+            cached[exp.robot]["baselines_load_before"] = load_average()
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
     for exp in todo:
         print(f"calibrating {exp.robot} ({exp.name} preset, a few seconds per kind of unit)...",
               flush=True)
@@ -118,12 +147,14 @@ def calibrate(ctx, robots_needed, force=False):
         try:
             load_before, start = load_average(), time.monotonic()
             cached[exp.robot] = calibrate_robot(ctx, exp, tmp)
+            if any(u.kind == "baseline" and u.experiment is exp for u in units):
+                cached[exp.robot]["baselines"] = calibrate_baselines(ctx, exp, units, tmp)
             cached[exp.robot].update(load_before=load_before, load_after=load_average(),
                                      seconds=round(time.monotonic() - start, 1),
                                      commit=ctx.binary.commit, measured=runner.utc_now())
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
-    if todo:
+    if todo or baseline_todo:
         p = path(ctx.results)
         os.makedirs(os.path.dirname(p), exist_ok=True)
         doc = {"cpu_model": cpu_model(), "kernel": gemm_kernel(), "cores": os.cpu_count(),
@@ -143,10 +174,15 @@ def _training_seconds(r, learners, steps, updates, eval_every, episodes):
 def minutes(unit, rates, settings):
     """Estimated minutes of the whole unit on this machine; None without a calibration."""
     r = rates.get(unit.experiment.robot)
-    if r is None or unit.kind == "baseline":
+    if r is None or unit.kind == "slot":
         return None
     exp = unit.experiment
-    if unit.kind == "meta":
+    if unit.kind == "baseline":
+        b = r.get("baselines", {}).get(unit.method)
+        if b is None:  # calibrated on another experiment of the robot, without this baseline
+            return None
+        sec = b["s_fixed"] + commands.baseline_iterations(unit) * b["s_per_iteration"]
+    elif unit.kind == "meta":
         m = exp.meta
         steps, start = int(m["steps"]), int(m.get("start_steps", 0))
         sec = _training_seconds(r["meta"], 1, steps, steps - start,

@@ -7,7 +7,7 @@ import os
 import numpy as np
 
 from . import plots, results_io, stats
-from .grid import METHODS, PROTOCOLS, backbone_name
+from .grid import BASELINES, METHODS, NOT_IN_GRID, PROTOCOLS, backbone_name
 
 FIG = {"fig4": "repro_fig4.png", "fig4_both": "repro_fig4_both.png", "fig6": "repro_fig6.png",
        "fig7": "repro_fig7.png", "meta": "repro_meta.png"}
@@ -142,9 +142,36 @@ def status_table(datas, results, seeds, experiments):
         bc = [("expert", results_io.expert(results, d.exp.name))] + [
             (mode, results_io.bc(results, d.exp.name, mode)) for mode in ("apb", "full")]
         bc_cell = ", ".join(f"{k} {'done' if v is not None else '–'}" for k, v in bc)
+        base = [(m, results_io.baseline(results, d.exp.name, m)) for m in BASELINES]
+        base_cell = ", ".join(f"{m} {len(b.records) if b else 0}" for m, b in base)
         out.append(f"| {d.exp.name} | {meta_cell} | " + " | ".join(cells) +
-                   f" | {bc_cell} | not implemented |")
+                   f" | {bc_cell} | {base_cell} |")
     return out
+
+
+def fig5_section(datas, results):
+    out = []
+    for d in datas:
+        rows = []
+        for m, (label, _, _) in BASELINES.items():
+            b = results_io.baseline(results, d.exp.name, m)
+            if b is None:
+                continue
+            test = (f"{num(np.mean(b.before))} → {num(np.mean(b.after))} after "
+                    f"{b.ood_steps:,} OOD steps" if b.ood_steps else "posterior, no gradient")
+            budget = f"{b.records[0].get('iterations', '?')} meta-iterations"
+            rows.append(f"| {label} | {len(b.records)} | {pm(b.after)} | {test} | {budget} |")
+        if not rows:
+            continue
+        p = d.better("apb")
+        apb = (f"APB ({p} noise) ends at {pm(d.metrics('apb', p)[0])} over {d.seeds('apb', p)} "
+               "seeds" if p else "APB has no finished adaptation unit here yet")
+        out += [f"#### {title(d.exp)} (`{d.exp.name}`)", "",
+                "| method | seeds | OOD return at the end (mean ± std) | test on the OOD task "
+                "(mean over seeds) | budget (the presets say how it relates to the reference's) |",
+                "|---|---|---|---|---|", *rows, "",
+                f"For comparison: {apb}.", ""]
+    return out or ["No baseline unit is finished yet."]
 
 
 def meta_section(results, figures_dir):
@@ -256,9 +283,11 @@ def build(results, experiments, settings, figures_dir):
           "better protocol of a method is the one with the higher mean AUC.", "",
           *fig4_section(datas, figures_dir, seeds), "",
           "### Figure 5: meta-RL baselines", "",
-          "Not in the grid yet: MAML/ANIL/CAVIA (`apb maml`), PEARL (`apb pearl`) and VariBAD "
-          "(`apb varibad`) are built and tested but have no results units; Meta-DT is not built "
-          "beyond its transformer (apb.md §10). `scripts/reproduce status` lists their slots.", "",
+          "Units `<experiment>/<baseline>/seed<S>` at their presets' budgets "
+          "(`data/presets/maml/`, `data/presets/pearl/*-reduced.toml`): MAML-TRPO, ANIL and "
+          "CAVIA are meta-trained and then take their test-time gradient steps on the OOD task; "
+          "PEARL infers the OOD task from its own exploration episodes. Not in the grid: "
+          f"{NOT_IN_GRID}.", "", *fig5_section(datas, results), "",
           "### Figure 6: behaviour cloning", "",
           "Per seed the mean return of its evaluation episodes at H_eval; mean over seeds with "
           "a Student-t 95% interval, the difference with the bootstrap interval as above.", "",

@@ -77,6 +77,40 @@ def bc(results, experiment, mode):
             np.array([final_loss.get(s, np.nan) for s in seeds]), store.read_unit_json(folder))
 
 
+@dataclasses.dataclass
+class BaselineSeeds:
+    before: np.ndarray   # (seeds,) OOD return before test-time adaptation (nan: none)
+    after: np.ndarray    # (seeds,) OOD return at the end of its test protocol
+    ood_steps: int       # environment steps spent on each OOD task by the test (0: none)
+    records: list
+
+
+def baseline(results, experiment, method):
+    """The finished seeds of one baseline, or None. apb maml: its test-time curve on the OOD
+    task(s) (ood_curve.csv, mean over the OOD tasks at gradient step 0 and at the last);
+    apb pearl: its curve's last evaluation on the OOD task(s) (posterior after its
+    exploration episodes)."""
+    folders = finished(os.path.join(results, experiment, method, "seed*"))
+    if not folders:
+        return None
+    before, after, ood_steps = [], [], 0
+    for folder in folders:
+        ood = os.path.join(folder, "ood_curve.csv")
+        if os.path.exists(ood):
+            with open(ood) as f:
+                rows = [r for r in csv.DictReader(f)]
+            last = max(int(r["gradient_steps"]) for r in rows)
+            at = lambda k: [float(r["mean_return"]) for r in rows if int(r["gradient_steps"]) == k]
+            before.append(np.mean(at(0)))
+            after.append(np.mean(at(last)))
+            ood_steps = max(int(r["env_steps"]) for r in rows)
+        else:
+            before.append(np.nan)
+            after.append(float(np.mean(read_curve(folder)[1][-1])))
+    return BaselineSeeds(np.array(before), np.array(after), ood_steps,
+                         [store.read_unit_json(f) for f in folders])
+
+
 def expert(results, experiment):
     folder = os.path.join(results, experiment, "bc", "expert")
     if not finished(folder):

@@ -17,6 +17,7 @@ from . import backbones, commands, store
 from .machine import ROOT, ReproError, cpu_model, gemm_kernel, load_average, sha256
 
 FINISHED = "finished.json"  # written into the work dir once its apb run(s) exited cleanly
+BASELINE_FILES = ("ood_curve.csv", "meta_train.csv", "adaptation.csv")  # besides curve.csv
 
 
 class Context:
@@ -154,9 +155,10 @@ def train(ctx, unit):
     if rc != 0:
         rc = attempt(ctx, work, args, log)
     final = last_line(log, "final evaluation at step")
-    if rc != 0 or not final.startswith(f"final evaluation at step {steps}:"):
-        raise ReproError(f"unit {unit.id}: apb exited {rc} without its final evaluation at "
-                         f"step {steps}; see {log}")
+    at = "final evaluation at step" + (f" {steps}:" if steps is not None else " ")
+    if rc != 0 or not final.startswith(at):
+        raise ReproError(f"unit {unit.id}: apb exited {rc} without its final evaluation"
+                         f"{f' at step {steps}' if steps is not None else ''}; see {log}")
     with open(os.path.join(work, FINISHED), "w") as f:
         json.dump({"final_evaluation": final, "timing": last_line(log, "time:")}, f)
 
@@ -210,9 +212,15 @@ def finish_training(ctx, unit):
                                                                 "meta_train"))
         backbones.write(source, target, provenance)
         extra["backbone" if unit.kind == "meta" else "expert"] = file_record(target)
+    if unit.kind == "baseline":
+        extra.update(preset_file=file_record(unit.preset_file),
+                     iterations=commands.baseline_iterations(unit))
     files = {"curve.csv": curve, "config.toml": config,
              "command.txt": shell_line(["apb", *args]) + "\n",
              store.UNIT_JSON: unit_record(ctx, unit, work, **extra)}
+    for name in BASELINE_FILES:  # the test on the OOD task(s): apb maml's, apb pearl's
+        if unit.kind == "baseline" and os.path.exists(os.path.join(work, name)):
+            files[name] = read_text(os.path.join(work, name))
     store.write_unit(ctx.results_dir(unit), files)
 
 

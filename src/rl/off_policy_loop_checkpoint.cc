@@ -129,6 +129,9 @@ void OffPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription
   if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
   const h5::File f = h5::File::OpenReadOnly(path);
   CheckHeader(f, run);
+  if (!f.HasAttribute("loop/episodes", "learners"))
+    f.Fail("loop/episodes", "written by an apb that did not mark per-task state; resume it in "
+                            "one process (without mpirun)");
   const int64_t total = static_cast<int64_t>(config_.params.size());
   auto part_of = [&](int r) {
     const dist::Block b = dist::BlockOfRank(r, comm_->size(), total);

@@ -14,7 +14,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
                                 "scripts"))
-from repro import backbones, grid, grid_state, runner, stats, store  # noqa: E402
+from repro import backbones, grid, grid_state, rates, runner, stats, store  # noqa: E402
 
 
 def finished_unit(folder, record=None):
@@ -85,27 +85,43 @@ class StoreTest(unittest.TestCase):
         self.assertEqual((s.state, s.detail), ("stale", "changed"))
 
 
+def by_id_of(units):
+    return {u.id: u for u in units}
+
+
 class GridTest(unittest.TestCase):
     def test_paper_grid_order_and_dependencies(self):
         experiments, settings, units = grid.build("paper")
         self.assertEqual([e.name for e in experiments], grid.PAPER)
         kinds = [u.kind for u in units]
         # 5 meta-trainings (cheetah-dir shares cheetah-vel's), 6 x 3 x 2 x 2 seed groups,
-        # 6 x (expert, APB-BC, full), 6 baseline slots
+        # 6 x (expert, APB-BC, full), 6 x 4 baselines x 3 seeds, 6 slots of the others
         self.assertEqual((kinds.count("meta"), kinds.count("adapt"), kinds.count("expert"),
-                          kinds.count("bc"), kinds.count("baseline")), (5, 72, 6, 12, 6))
+                          kinds.count("bc"), kinds.count("baseline"), kinds.count("slot")),
+                         (5, 72, 6, 12, 72, 6))
         ids = [u.id for u in units]
         self.assertEqual(ids[0], "meta-train/cheetah-vel")
         self.assertEqual(ids[1], "cheetah-vel/apb-param/seed1")
         self.assertLess(ids.index("cheetah-dir/scratch-action/seed2"),
                         ids.index("cheetah-vel/bc/expert"))
-        self.assertLess(ids.index("cheetah-dir/bc/full"), ids.index("meta-train/ant-goal"))
+        self.assertLess(ids.index("cheetah-dir/bc/full"), ids.index("cheetah-vel/maml/seed1"))
+        self.assertLess(ids.index("cheetah-dir/pearl/seed3"), ids.index("meta-train/ant-goal"))
+        self.assertEqual(by_id_of(units)["ant-dir/pearl/seed2"].preset_file,
+                         os.path.join(grid.ROOT, "data", "presets", "pearl", "ant-dir-reduced.toml"))
         by_id = {u.id: u for u in units}
         self.assertEqual(by_id["cheetah-dir/apb-param/seed1"].deps, ["meta-train/cheetah-vel"])
         self.assertEqual(by_id["cheetah-dir/random-param/seed1"].deps, [])
         self.assertEqual(by_id["cheetah-vel/bc/apb"].deps,
                          ["cheetah-vel/bc/expert", "meta-train/cheetah-vel"])
         self.assertEqual(settings.seeds // settings.group_size, 2)
+
+    def test_baseline_minutes_from_its_calibration(self):
+        _, settings, units = grid.build("paper")
+        pearl, maml = (by_id_of(units)[f"cheetah-vel/{m}/seed1"] for m in ("pearl", "maml"))
+        table = {"cheetah": {"baselines": {"pearl": {"s_fixed": 60.0, "s_per_iteration": 30.0}}}}
+        # the reduced PEARL preset runs 100 iterations
+        self.assertEqual(rates.minutes(pearl, table, settings), (60 + 100 * 30) / 60)
+        self.assertIsNone(rates.minutes(maml, table, settings))  # not calibrated
 
     def test_blocked_until_its_meta_training_is_done(self):
         with tempfile.TemporaryDirectory() as tmp:
