@@ -95,14 +95,22 @@ def calibrate_robot(ctx, exp, tmp):
     return out
 
 
-def calibrate_baselines(ctx, exp, units, tmp):
-    """Per baseline of `exp` (the robot's first experiment with baseline units): the wall of
-    one and of two meta-iterations at its preset, as seconds per iteration and fixed seconds
-    (start-up, the first collection, apb maml's test on the OOD task)."""
+def missing_baselines(cached, exp, units):
+    """The baselines among `units` on `exp` that the robot's calibration lacks, one unit each."""
+    have = cached.get(exp.robot, {}).get("baselines", {})
+    first = {}
+    for u in units:
+        if u.kind == "baseline" and u.experiment is exp and u.method not in have:
+            first.setdefault(u.method, u)
+    return list(first.values())
+
+
+def calibrate_baselines(ctx, baseline_units, tmp):
+    """Per baseline unit (one per baseline): the wall of one and of two meta-iterations at its
+    preset, as seconds per iteration and fixed seconds (start-up, the first collection, apb
+    maml's test on the OOD task)."""
     out, log = {}, os.path.join(tmp, "baselines.log")
-    for unit in units:
-        if unit.kind != "baseline" or unit.experiment is not exp or unit.seed != 1:
-            continue
+    for unit in baseline_units:
         walls = [_timed(ctx, commands.baseline(unit, ctx.settings, f"{tmp}/{unit.method}-{n}",
                                                iterations=n) + ["--checkpoint-every", "0"], log)
                  for n in (1, 2)]
@@ -128,15 +136,16 @@ def calibrate(ctx, robots_needed, force=False, units=()):
     baselines of `units` on robots whose calibration lacks them; returns all."""
     cached = {} if force else load(ctx.results)
     todo = [e for e in robots_needed if e.robot not in cached]
-    baseline_todo = [e for e in robots_needed if e not in todo and "baselines" not in
-                     cached[e.robot] and any(u.kind == "baseline" and u.experiment is e
-                                             for u in units)]
+    baseline_todo = [e for e in robots_needed
+                     if e not in todo and missing_baselines(cached, e, units)]
     for exp in baseline_todo:
-        print(f"calibrating the baselines on {exp.robot} ({exp.name} presets, two short runs "
-              "each)...", flush=True)
+        missing = missing_baselines(cached, exp, units)
+        print(f"calibrating {', '.join(u.method for u in missing)} on {exp.robot} ({exp.name} "
+              "presets, one and two meta-iterations each)...", flush=True)
         tmp = tempfile.mkdtemp(prefix=f"apb-calibrate-{exp.robot}-")
         try:
-            cached[exp.robot]["baselines"] = calibrate_baselines(ctx, exp, units, tmp)
+            cached[exp.robot].setdefault("baselines", {}).update(
+                calibrate_baselines(ctx, missing, tmp))
             cached[exp.robot]["baselines_load_before"] = load_average()
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
@@ -147,8 +156,8 @@ def calibrate(ctx, robots_needed, force=False, units=()):
         try:
             load_before, start = load_average(), time.monotonic()
             cached[exp.robot] = calibrate_robot(ctx, exp, tmp)
-            if any(u.kind == "baseline" and u.experiment is exp for u in units):
-                cached[exp.robot]["baselines"] = calibrate_baselines(ctx, exp, units, tmp)
+            cached[exp.robot]["baselines"] = calibrate_baselines(
+                ctx, missing_baselines({}, exp, units), tmp)
             cached[exp.robot].update(load_before=load_before, load_after=load_average(),
                                      seconds=round(time.monotonic() - start, 1),
                                      commit=ctx.binary.commit, measured=runner.utc_now())
