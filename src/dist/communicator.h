@@ -40,7 +40,19 @@ class Communicator {
   [[noreturn]] virtual void ReportFatal(const std::string& message) = 0;
 
   Block BlockOf(int64_t n) const { return BlockOfRank(rank(), size(), n); }
+
+  // ---- parts on uneven blocks (PEARL's meta-batch slots, docs/distributed.md) ----
+  // TreeSumAll where rank r holds the parts [starts[r], starts[r + 1]) rather than its
+  // BlockOfRank: starts (size() + 1, the same on every rank) rises from 0 to n_parts, and a
+  // rank may hold no part (local empty). out (part_size) on every rank = TreeSum of all parts,
+  // the bits of the one-process sum. Throws apb::Error for starts or sizes that do not fit.
+  virtual void TreeSumAllRanges(std::span<const float> local, int64_t part_size,
+                                std::span<const int64_t> starts, std::span<float> out) = 0;
 };
+
+// apb::Error unless starts (ranks + 1) rises from 0 and local holds this rank's parts.
+void CheckPartRanges(std::span<const int64_t> starts, int ranks, int rank, size_t local_size,
+                     int64_t part_size);
 
 // One process, no MPI.
 std::unique_ptr<Communicator> MakeLocalCommunicator();

@@ -19,6 +19,11 @@ class LocalCommunicator : public Communicator {
                   std::to_string(n_parts) + " parts of " + std::to_string(part_size));
     TreeSumRange(local, 0, part_size, 0, n_parts, out, scratch_);
   }
+  void TreeSumAllRanges(std::span<const float> local, int64_t part_size,
+                        std::span<const int64_t> starts, std::span<float> out) override {
+    CheckPartRanges(starts, 1, 0, local.size(), part_size);
+    TreeSumRange(local, 0, part_size, 0, starts[1], out, scratch_);
+  }
   std::vector<double> GatherToRoot(std::span<const double> local) override {
     return {local.begin(), local.end()};
   }
@@ -37,6 +42,21 @@ class LocalCommunicator : public Communicator {
 };
 
 }  // namespace
+
+void CheckPartRanges(std::span<const int64_t> starts, int ranks, int rank, size_t local_size,
+                     int64_t part_size) {
+  const auto text = [](int64_t v) { return std::to_string(v); };
+  if (static_cast<int64_t>(starts.size()) != ranks + 1 || starts[0] != 0 || part_size < 1)
+    throw Error("tree sum: " + text(starts.size()) + " part-range starts for " + text(ranks) +
+                " ranks (want ranks + 1, from 0), part size " + text(part_size));
+  for (int r = 0; r < ranks; ++r)
+    if (starts[r + 1] < starts[r]) throw Error("tree sum: part-range starts fall at rank " + text(r));
+  if (starts[ranks] < 1) throw Error("tree sum: no parts");
+  const int64_t held = starts[rank + 1] - starts[rank];
+  if (static_cast<int64_t>(local_size) != held * part_size)
+    throw Error("tree sum: rank " + text(rank) + " holds " + text(local_size) + " values for " +
+                text(held) + " parts of " + text(part_size));
+}
 
 std::unique_ptr<Communicator> MakeLocalCommunicator() {
   return std::make_unique<LocalCommunicator>();

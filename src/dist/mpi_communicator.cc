@@ -2,6 +2,7 @@
 // each rank calls MPI (oneTBB's workers never do), hence MPI_THREAD_FUNNELED.
 #include <mpi.h>
 
+#include <algorithm>
 #include <cstdio>
 
 #include "common/error.h"
@@ -28,21 +29,16 @@ class MpiCommunicator : public Communicator {
     if (n_parts < size_)
       throw Error("tree sum: " + std::to_string(size_) + " ranks for " +
                   std::to_string(n_parts) + " tasks; run at most one rank per task");
-    block_ = BlockOf(n_parts);
-    if (static_cast<int64_t>(local.size()) != block_.size() * part_size)
-      throw Error("tree sum: rank " + std::to_string(rank_) + " holds " +
-                  std::to_string(local.size()) + " values for " +
-                  std::to_string(block_.size()) + " parts of " + std::to_string(part_size));
-    APB_CHECK(static_cast<int64_t>(out.size()) == part_size);
-    local_ = local;
-    part_size_ = part_size;
-    n_parts_ = n_parts;
-    int depth = 0;
-    for (int64_t n = n_parts; n > 1; n -= n / 2) ++depth;
-    levels_.resize(static_cast<size_t>(depth + 1) * part_size);
-    const bool held = SumNode(0, n_parts, out.data(), 0);
-    APB_CHECK(held == (rank_ == 0));
-    MPI_Bcast(out.data(), static_cast<int>(part_size), MPI_FLOAT, 0, MPI_COMM_WORLD);
+    starts_.resize(size_ + 1);
+    for (int r = 0; r <= size_; ++r) starts_[r] = r < size_ ? BlockOfRank(r, size_, n_parts).lo : n_parts;
+    SumAll(local, part_size, out);
+  }
+
+  void TreeSumAllRanges(std::span<const float> local, int64_t part_size,
+                        std::span<const int64_t> starts, std::span<float> out) override {
+    CheckPartRanges(starts, size_, rank_, local.size(), part_size);
+    starts_.assign(starts.begin(), starts.end());
+    SumAll(local, part_size, out);
   }
 
   std::vector<double> GatherToRoot(std::span<const double> local) override {
@@ -81,13 +77,40 @@ class MpiCommunicator : public Communicator {
     return all;
   }
 
+  // The tree sum over the parts [starts_[r], starts_[r + 1]) of every rank r; the holder of
+  // part 0 ends with the root and broadcasts it.
+  void SumAll(std::span<const float> local, int64_t part_size, std::span<float> out) {
+    n_parts_ = starts_.back();
+    block_ = {starts_[rank_], starts_[rank_ + 1]};
+    if (static_cast<int64_t>(local.size()) != block_.size() * part_size)
+      throw Error("tree sum: rank " + std::to_string(rank_) + " holds " +
+                  std::to_string(local.size()) + " values for " +
+                  std::to_string(block_.size()) + " parts of " + std::to_string(part_size));
+    APB_CHECK(static_cast<int64_t>(out.size()) == part_size);
+    local_ = local;
+    part_size_ = part_size;
+    int depth = 0;
+    for (int64_t n = n_parts_; n > 1; n -= n / 2) ++depth;
+    levels_.resize(static_cast<size_t>(depth + 1) * part_size);
+    const int root = Owner(0);
+    const bool held = SumNode(0, n_parts_, out.data(), 0);
+    APB_CHECK(held == (rank_ == root));
+    MPI_Bcast(out.data(), static_cast<int>(part_size), MPI_FLOAT, root, MPI_COMM_WORLD);
+  }
+
+  // The rank whose parts hold part i: the last r with starts_[r] <= i (ranks holding no part
+  // share their start with the next rank).
+  int Owner(int64_t i) const {
+    return static_cast<int>(std::upper_bound(starts_.begin(), starts_.end(), i) - starts_.begin()) - 1;
+  }
+
   // Node [lo, hi) of the tree, computed where this rank takes part; returns whether this rank
-  // holds its value (in out): the owner of item lo does. The right child's holder (the owner
+  // holds its value (in out): the owner of part lo does. The right child's holder (the owner
   // of mid) sends it to the left child's. Every rank walks the nodes in the same depth-first
   // order and the two holders of a node own disjoint blocks, so the blocking sends and
   // receives always meet.
   bool SumNode(int64_t lo, int64_t hi, float* out, int level) {
-    if (hi <= block_.lo || lo >= block_.hi) return false;
+    if (block_.size() == 0 || hi <= block_.lo || lo >= block_.hi) return false;
     if (lo >= block_.lo && hi <= block_.hi) {
       TreeSumRange(local_, block_.lo, part_size_, lo, hi, {out, size_t(part_size_)}, scratch_);
       return true;
@@ -96,8 +119,8 @@ class MpiCommunicator : public Communicator {
     float* right = levels_.data() + static_cast<size_t>(level) * part_size_;
     const bool have_left = SumNode(lo, mid, out, level + 1);
     const bool have_right = SumNode(mid, hi, right, level + 1);
-    const int left_holder = RankOfItem(lo, size_, n_parts_);
-    const int right_holder = RankOfItem(mid, size_, n_parts_);
+    const int left_holder = Owner(lo);
+    const int right_holder = Owner(mid);
     if (right_holder == rank_ && left_holder != rank_) {
       APB_CHECK(have_right);
       MPI_Send(right, static_cast<int>(part_size_), MPI_FLOAT, left_holder, kTag, MPI_COMM_WORLD);
@@ -116,6 +139,7 @@ class MpiCommunicator : public Communicator {
   Block block_;
   std::span<const float> local_;
   int64_t part_size_ = 0, n_parts_ = 0;
+  std::vector<int64_t> starts_;  // (size + 1) the first part of every rank, then n_parts
   std::vector<float> levels_, scratch_;  // one part per tree level; TreeSumRange's
 };
 

@@ -3,6 +3,7 @@
 // refused, and the gather returns every rank's values in rank order. `fail`: the last rank
 // fails while the others wait in a collective; the run must end (not hang) with the failing
 // rank's message. Exit status 0 when every check passes.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -32,6 +33,35 @@ bool CheckTreeSum(Communicator& comm, int64_t n, int64_t size) {
   return false;
 }
 
+// ---- parts on uneven blocks: TreeSumAllRanges, ranks holding any number of parts, none too ----
+bool CheckTreeSumRanges(Communicator& comm, int64_t n, int64_t size, uint64_t draw) {
+  apb::Rng rng(draw * 7919 + n * 31 + size);  // the same parts and ranges on every rank
+  std::vector<float> all(n * size);
+  for (float& v : all) v = static_cast<float>(rng.Normal() * std::exp(10 * rng.Uniform()));
+  std::vector<int64_t> starts(comm.size() + 1, 0);
+  starts.back() = n;
+  for (int r = 1; r < comm.size(); ++r) starts[r] = static_cast<int64_t>(rng.Below(n + 1));
+  std::sort(starts.begin(), starts.end());
+  std::vector<float> expected(size), got(size);
+  apb::dist::TreeSum(all, size, expected);
+  const int64_t lo = starts[comm.rank()], hi = starts[comm.rank() + 1];
+  std::vector<float> local(all.begin() + lo * size, all.begin() + hi * size);
+  comm.TreeSumAllRanges(local, size, starts, got);
+  if (std::memcmp(got.data(), expected.data(), size * sizeof(float)) == 0) return true;
+  std::fprintf(stderr, "rank %d: ranged tree sum of %lld parts of %lld (draw %llu) differs\n",
+               comm.rank(), static_cast<long long>(n), static_cast<long long>(size),
+               static_cast<unsigned long long>(draw));
+  return false;
+}
+
+bool RunRangeChecks(Communicator& comm) {
+  bool ok = true;
+  for (uint64_t draw = 0; draw < 4; ++draw)
+    for (int64_t n : {1, 2, 3, 5, 16, 31})
+      for (int64_t size : {1, 7, 4099}) ok = CheckTreeSumRanges(comm, n, size, draw) && ok;
+  return ok;
+}
+
 int RunSumChecks(Communicator& comm) {
   bool ok = true;
   for (int64_t n : {1, 2, 3, 4, 5, 7, 16, 30, 31, 64})
@@ -56,6 +86,7 @@ int RunSumChecks(Communicator& comm) {
     if (!in_order) std::fprintf(stderr, "rank 0: gather is not in rank order\n");
     ok = ok && in_order;
   }
+  ok = RunRangeChecks(comm) && ok;
   return ok ? 0 : 1;
 }
 

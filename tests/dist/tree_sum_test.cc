@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "common/error.h"
+#include "common/expect_error.h"
 #include "common/rng.h"
 #include "dist/communicator.h"
 
@@ -85,6 +86,34 @@ TEST(LocalCommunicator, IsOneRankThatSumsLocally) {
   EXPECT_THROW(comm->TreeSumAll(parts, 1, 4, out), Error);
   const std::vector<double> values = {1.5, 2.5};
   EXPECT_EQ(comm->GatherToRoot(values), values);
+}
+
+// ---- parts on uneven blocks (TreeSumAllRanges) ----
+
+TEST(LocalCommunicator, SumsPartRangesOverTheTree) {
+  auto comm = MakeLocalCommunicator();
+  // the tree's 1e8 + (-1e8 + 1) = 0 in floats, where left to right would give 1
+  const std::vector<float> parts = {1e8f, -1e8f, 1.0f};
+  std::vector<float> out(1);
+  const std::vector<int64_t> starts = {0, 3};
+  comm->TreeSumAllRanges(parts, 1, starts, out);
+  EXPECT_EQ(out[0], 0.0f);
+  apb::testing::ExpectErrorMentions(
+      [&] { comm->TreeSumAllRanges(parts, 1, std::vector<int64_t>{0, 2}, out); }, "holds 3 values");
+  apb::testing::ExpectErrorMentions(
+      [&] { comm->TreeSumAllRanges(parts, 1, std::vector<int64_t>{0, 1, 3}, out); },
+      "starts for 1 ranks");
+  apb::testing::ExpectErrorMentions(
+      [&] { comm->TreeSumAllRanges({}, 1, std::vector<int64_t>{0, 0}, out); }, "no parts");
+}
+
+TEST(PartRanges, AreCheckedForEveryRank) {
+  const std::vector<int64_t> starts = {0, 0, 4, 3};  // rank 1 ends before rank 2 starts
+  apb::testing::ExpectErrorMentions([&] { CheckPartRanges(starts, 3, 0, 0, 2); }, "at rank 2");
+  const std::vector<int64_t> good = {0, 0, 4, 5};  // rank 0 holds nothing
+  CheckPartRanges(good, 3, 0, 0, 2);
+  CheckPartRanges(good, 3, 1, 8, 2);
+  apb::testing::ExpectErrorMentions([&] { CheckPartRanges(good, 3, 2, 4, 2); }, "rank 2 holds 4");
 }
 
 }  // namespace
