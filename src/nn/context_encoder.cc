@@ -1,6 +1,9 @@
 #include "nn/context_encoder.h"
 
+#include <algorithm>
 #include <cmath>
+
+#include <oneapi/tbb/parallel_for.h>
 
 #include "common/error.h"
 #include "nn/diag_gaussian.h"
@@ -86,8 +89,8 @@ double ContextEncoder::KlSum(const ContextEncoderCache& c) const {
   return sum;
 }
 
-void ContextEncoder::Backward(ConstMatrixView context, ConstMatrixView d_z, float kl_weight,
-                              ContextEncoderCache& c) {
+void ContextEncoder::OutputGradient(ConstMatrixView d_z, float kl_weight,
+                                    ContextEncoderCache& c) const {
   const int64_t l = config_.latent, tasks = c.tasks, rows = c.offsets.back();
   const DiagGaussian q{TopRows(c.mean, tasks), TopRows(c.log_std, tasks)};
   const DiagGaussianGrad d_q{TopRows(c.d_mean, tasks), TopRows(c.d_log_std, tasks)};
@@ -116,7 +119,28 @@ void ContextEncoder::Backward(ConstMatrixView context, ConstMatrixView d_z, floa
       c.d_out(r, l + j) = clamped ? 0.0f : static_cast<float>(c.d_factor_var(r, j) * Sigmoid(pre));
     }
   }
+}
+
+void ContextEncoder::Backward(ConstMatrixView context, ConstMatrixView d_z, float kl_weight,
+                              ContextEncoderCache& c) {
+  OutputGradient(d_z, kl_weight, c);
+  const int64_t rows = c.offsets.back();
   mlp_.Backward(context, TopRows(c.d_out, rows), rows, c.mlp, 1.0f, /*param_grads=*/true, nullptr);
+}
+
+void ContextEncoder::BackwardByTask(ConstMatrixView context, ConstMatrixView d_z,
+                                    float kl_weight, ContextEncoderCache& c, float* parts,
+                                    int64_t stride) {
+  OutputGradient(d_z, kl_weight, c);
+  const std::span<const float> values = mlp_.params().values();
+  const int64_t size = mlp_.params().size(), rows = c.offsets.back();
+  const ConstMatrixView d_out = TopRows(c.d_out, rows);
+  tbb::parallel_for(int64_t{0}, c.tasks, [&](int64_t k) {
+    const std::span<float> grads(parts + k * stride, size);
+    std::fill(grads.begin(), grads.end(), 0.0f);
+    mlp_.BackwardRows(values, grads, 0, context, d_out, c.offsets[k], c.offsets[k + 1] - c.offsets[k],
+                      c.mlp, 1.0f, true, nullptr, Exec::kSerial);
+  });
 }
 
 }  // namespace apb::nn

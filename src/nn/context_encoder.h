@@ -70,6 +70,12 @@ class ContextEncoder {
   // <d_z_k, z_k> (d_z: tasks x latent, the last SampleZ's eps held fixed; null data: KL only).
   void Backward(ConstMatrixView context, ConstMatrixView d_z, float kl_weight,
                 ContextEncoderCache& cache);
+  // The same gradient task by task, each task's own GEMMs over its own rows: task k's into
+  // parts[k * stride, k * stride + params().size()) (overwritten, the slab layout), for a sum
+  // over a fixed tree whose bits do not depend on where the tasks are (PEARL over MPI ranks).
+  // The stored gradients are not touched.
+  void BackwardByTask(ConstMatrixView context, ConstMatrixView d_z, float kl_weight,
+                      ContextEncoderCache& cache, float* parts, int64_t stride);
 
   void InitFanInUniform(Rng& rng) { mlp_.InitFanInUniform(0, rng); }
   const ContextEncoderConfig& config() const { return config_; }
@@ -77,6 +83,9 @@ class ContextEncoder {
   const Mlp& mlp() const { return mlp_; }
 
  private:
+  // c.d_out, the loss's gradient at the MLP's output, from d_z and the KL.
+  void OutputGradient(ConstMatrixView d_z, float kl_weight, ContextEncoderCache& c) const;
+
   ContextEncoderConfig config_;
   Mlp mlp_;
 };

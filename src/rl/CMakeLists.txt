@@ -22,6 +22,7 @@ add_library(apb_rl STATIC
   algos/td3.cc
   algos/td3_learner.cc
   algos/sac.cc
+  algos/sac_parts.cc
   algos/pearl.cc
   algos/pearl_loop.cc
   algos/vpg.cc

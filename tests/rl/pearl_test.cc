@@ -1,5 +1,6 @@
 // PEARL: the critic's observation gradient (SAC's d_obs) and the encoder's gradient through the
-// critic loss against finite differences of the real update, the same curve on 1 and 2 threads,
+// critic loss against finite differences of the real update, SAC's update split into parts
+// against the whole one, the same curve on 1 and 2 threads,
 // a checkpoint resumes bit-identically, bad configurations are refused; the two-goal
 // point-reach inference check runs outside ctest (too slow, see there).
 #include "rl/algos/pearl_loop.h"
@@ -11,6 +12,7 @@
 
 #include "../nn/test_util.h"
 #include "common/expect_error.h"
+#include "dist/tree_sum.h"
 
 namespace apb::rl {
 namespace {
@@ -56,12 +58,45 @@ TEST(PearlTest, SacObservationGradientMatchesFiniteDifferences) {
     for (float& x : *v) x = static_cast<float>(rng.Uniform(-1, 1));
   for (float& x : batch.not_terminated) x = 1.0f;
   nn::RowMatrix d_obs(batch.rows(), dims.obs_dim);
-  nn::MatrixView d_view = nn::View(d_obs);
-  SacLearner(s, dims).UpdateFromBatch(batch, &d_view);
+  SacLearner learner(s, dims);
+  std::vector<float> parts(3 * learner.CriticPartSize());  // the batch as 3 parts of 4 rows
+  learner.CriticPartGrads(batch, batch.rows(), 4, parts.data(), learner.CriticPartSize(),
+                          nn::View(d_obs));
   // the update's return value is the critic loss before its step: a function of obs
   auto loss = [&] { return SacLearner(s, dims).UpdateFromBatch(batch); };
   nn::testing::ExpectGradient(batch.obs, {d_obs.data(), static_cast<size_t>(d_obs.size())}, loss,
                               {.eps = 2e-3, .atol = 2e-3, .rtol = 2e-2}, "d critic loss / d obs");
+}
+
+// The parts' critic gradients add up to the whole batch's (up to rounding: other sums), and
+// their squared errors to its loss.
+TEST(PearlTest, SacCriticPartsSumToTheWholeUpdate) {
+  SacConfig s = SmallSac();
+  s.batch_size = 12;
+  const LearnerDims dims{1, kObs + 3, kAct, 9};
+  StackedBatch batch(1, s.batch_size, dims.obs_dim, kAct);
+  Rng rng(4);
+  for (auto* v : {&batch.obs, &batch.action, &batch.reward, &batch.next_obs})
+    for (float& x : *v) x = static_cast<float>(rng.Uniform(-1, 1));
+  for (float& x : batch.not_terminated) x = 1.0f;
+  SacLearner whole(s, dims), split(s, dims);
+  const double loss = whole.UpdateFromBatch(batch);
+  const int64_t size = split.CriticPartSize();
+  std::vector<float> parts(3 * size), sum(size);
+  nn::RowMatrix d_obs(batch.rows(), dims.obs_dim);
+  split.CriticPartGrads(batch, batch.rows(), 4, parts.data(), size, nn::View(d_obs));
+  dist::TreeSum(parts, size, sum);
+  const auto& want = whole.networks().critic.params().grads();
+  ASSERT_EQ(want.size(), sum.size());
+  double max_abs = 0.0;
+  for (size_t i = 0; i < sum.size(); ++i) {
+    EXPECT_NEAR(sum[i], want[i], 1e-5 + 1e-5 * std::abs(want[i])) << i;
+    max_abs = std::max(max_abs, std::abs(double(want[i])));
+  }
+  EXPECT_GT(max_abs, 1e-3);
+  const double parts_loss =
+      (split.SquaredErrors(0, 4) + split.SquaredErrors(4, 4) + split.SquaredErrors(8, 4)) / 12;
+  EXPECT_NEAR(parts_loss, loss, 1e-9 * loss);
 }
 
 TEST(PearlTest, EncoderGradientThroughTheCriticMatchesFiniteDifferences) {

@@ -14,9 +14,15 @@
 namespace apb::rl {
 namespace {
 
-enum Stream : uint64_t { kInit = 1, kTask = 2, kContext = 3, kBatch = 4, kZ = 5, kCollect = 6, kEval = 7 };
+enum Stream : uint64_t { kInit = 1, kTask = 2, kContext = 3, kBatch = 4, kZ = 5, kActor = 6, kEval = 7 };
 Rng PearlStream(uint64_t seed, Stream purpose, int index = 0) {
   return Rng(seed, 0x9ea1'0000'0000ULL + (static_cast<uint64_t>(purpose) << 24) + index);
+}
+// The streams of meta-batch slot `slot` of update `update`: numbered by the slot, not by the
+// rank that computes it.
+Rng SlotStream(uint64_t seed, Stream purpose, int64_t update, int meta_batch, int slot) {
+  const uint64_t draw = static_cast<uint64_t>(update) * meta_batch + slot;  // < 2^40
+  return Rng(seed, (uint64_t{0x9ea2} << 48) + (static_cast<uint64_t>(purpose) << 40) + draw);
 }
 
 SacConfig PerStep(SacConfig sac, const PearlConfig& c) {
@@ -51,15 +57,22 @@ SacConfig PearlSacDefaults() {
 
 PearlLearner::PearlLearner(const PearlConfig& config, const SacConfig& sac, const PearlDims& dims)
     : config_(config), sac_config_(sac), dims_(dims),
-      task_rng_(PearlStream(dims.seed, kTask)), context_rng_(PearlStream(dims.seed, kContext)),
-      batch_rng_(PearlStream(dims.seed, kBatch)), z_rng_(PearlStream(dims.seed, kZ)),
-      collect_rng_(PearlStream(dims.seed, kCollect)),
+      own_comm_(dims.comm == nullptr ? dist::MakeLocalCommunicator() : nullptr),
+      comm_(dims.comm == nullptr ? own_comm_.get() : dims.comm),
+      task_rng_(PearlStream(dims.seed, kTask)),
       narrow_(config.meta_batch, sac.batch_size, dims.obs_dim, dims.act_dim),
       wide_(1, config.meta_batch * sac.batch_size, dims.obs_dim + config.latent, dims.act_dim) {
   ValidateFields(config_, "pearl");
   ValidateFields(sac_config_, "sac");
   if (!sac_config_.value_network) throw Error("pearl: sac.value_network must be true (SAC v1)");
   if (dims.num_train_tasks < 1) throw Error("pearl: needs at least one training task");
+  if (comm_->size() > dims.num_train_tasks)
+    throw Error("pearl: " + std::to_string(comm_->size()) + " MPI ranks for " +
+                std::to_string(dims.num_train_tasks) +
+                " training tasks; run at most one rank per training task");
+  block_ = comm_->BlockOf(dims.num_train_tasks);
+  slot_task_.resize(config_.meta_batch);
+  starts_.resize(comm_->size() + 1);
   const int l = config_.latent, ds = dims.obs_dim;
   sac_ = std::make_unique<SacLearner>(
       PerStep(sac_config_, config_), LearnerDims{1, ds + l, dims.act_dim, dims.seed},
@@ -81,6 +94,10 @@ PearlLearner::PearlLearner(const PearlConfig& config, const SacConfig& sac, cons
   act_context_.setZero(config_.embedding_batch, context_dim());
   d_obs_.setZero(wide_.rows(), ds + l);
   d_z_.setZero(config_.meta_batch, l);
+  const int64_t part = std::max(sac_->CriticPartSize() + encoder_params_.size(),
+                                sac_->ActorPartSize());
+  parts_.resize(config_.meta_batch * part);
+  summed_.resize(part);
 }
 
 PearlLearner::~PearlLearner() = default;
@@ -98,19 +115,38 @@ void PearlLearner::CopyContext(const ReplayBuffer& b, int64_t n, Rng& rng, float
                out + i * context_dim());
 }
 
-void PearlLearner::SampleMetaBatch(const MultiTaskReplay& rl, const MultiTaskReplay& enc) {
+int PearlLearner::SampleMetaBatch(const MultiTaskReplay& rl, const MultiTaskReplay& enc) {
   const int b = sac_config_.batch_size, ds = dims_.obs_dim, da = dims_.act_dim;
-  for (int k = 0; k < config_.meta_batch; ++k) {
-    const int task = static_cast<int>(task_rng_.Below(dims_.num_train_tasks));
-    CopyContext(enc.task(task), config_.embedding_batch, context_rng_,
-                context_.data() + offsets_[k] * context_dim());
-    const size_t r0 = static_cast<size_t>(k) * b;
-    if (rl.task(task).size() == 0) throw Error("pearl: training task " + std::to_string(task) +
-                                               " has no transitions (initial_steps = 0?)");
-    rl.task(task).Sample(b, batch_rng_, narrow_.obs.data() + r0 * ds,
-                         narrow_.action.data() + r0 * da, narrow_.reward.data() + r0,
-                         narrow_.next_obs.data() + r0 * ds, narrow_.not_terminated.data() + r0);
+  const int tasks = dims_.num_train_tasks, ranks = comm_->size(), mb = config_.meta_batch;
+  APB_CHECK(rl.num_tasks() == block_.size() && enc.num_tasks() == block_.size());
+  for (int& task : slot_task_) task = static_cast<int>(task_rng_.Below(tasks));
+  // sorted, each rank's slots are contiguous (the loss is a mean over slots: order is free)
+  std::sort(slot_task_.begin(), slot_task_.end());
+  for (int r = 0; r < ranks; ++r)
+    starts_[r] = std::lower_bound(slot_task_.begin(), slot_task_.end(),
+                                  dist::BlockOfRank(r, ranks, tasks).lo) - slot_task_.begin();
+  starts_[ranks] = mb;
+  const int first = static_cast<int>(starts_[comm_->rank()]);
+  const int slots = static_cast<int>(starts_[comm_->rank() + 1]) - first;
+  z_streams_.clear();
+  actor_streams_.clear();
+  for (int j = 0; j < slots; ++j) {
+    const int k = first + j, task = slot_task_[k];
+    const ReplayBuffer& rl_task = rl.task(task - static_cast<int>(block_.lo));
+    Rng context = SlotStream(dims_.seed, kContext, updates_, mb, k);
+    Rng batch = SlotStream(dims_.seed, kBatch, updates_, mb, k);
+    z_streams_.push_back(SlotStream(dims_.seed, kZ, updates_, mb, k));
+    actor_streams_.push_back(SlotStream(dims_.seed, kActor, updates_, mb, k));
+    CopyContext(enc.task(task - static_cast<int>(block_.lo)), config_.embedding_batch, context,
+                context_.data() + offsets_[j] * context_dim());
+    const size_t r0 = static_cast<size_t>(j) * b;
+    if (rl_task.size() == 0) throw Error("pearl: training task " + std::to_string(task) +
+                                         " has no transitions (initial_steps = 0?)");
+    rl_task.Sample(b, batch, narrow_.obs.data() + r0 * ds, narrow_.action.data() + r0 * da,
+                   narrow_.reward.data() + r0, narrow_.next_obs.data() + r0 * ds,
+                   narrow_.not_terminated.data() + r0);
   }
+  return slots;
 }
 
 void PearlLearner::SumZGradients(nn::ConstMatrixView d_obs, int64_t rows_per_task, int obs_dim,
@@ -128,43 +164,93 @@ void PearlLearner::SumZGradients(nn::ConstMatrixView d_obs, int64_t rows_per_tas
 
 double PearlLearner::Update(const MultiTaskReplay& rl, const MultiTaskReplay& enc) {
   LapTimer timer;
-  SampleMetaBatch(rl, enc);
-  encoder_->Infer(nn::View(context_), offsets_, train_cache_);
-  std::span<Rng> z_stream(&z_rng_, 1);
-  encoder_->SampleZ(z_stream, train_cache_);
-  last_kl_ = encoder_->KlSum(train_cache_);
-  // [s | z] and [s' | z], z of the row's task
-  const int b = sac_config_.batch_size, ds = dims_.obs_dim, l = config_.latent;
+  const int slots = SampleMetaBatch(rl, enc);
+  const int64_t b = sac_config_.batch_size, rows = slots * b;
+  const int ds = dims_.obs_dim, l = config_.latent;
+  if (slots > 0) {
+    const int64_t ctx_rows = offsets_[slots];
+    encoder_->Infer(nn::TopRows(context_, ctx_rows), std::span(offsets_).first(slots + 1),
+                    train_cache_);
+    encoder_->SampleZ(z_streams_, train_cache_);
+  }
+  // [s | z] and [s' | z], z of the row's slot
   const nn::ConstMatrixView z = encoder_->Z(train_cache_);
-  for (int64_t r = 0; r < wide_.rows(); ++r) {
+  for (int64_t r = 0; r < rows; ++r) {
     const float* zr = z.Row(r / b);
     float* o = wide_.obs.data() + r * (ds + l);
     float* no = wide_.next_obs.data() + r * (ds + l);
     std::copy_n(zr, l, std::copy_n(narrow_.obs.data() + r * ds, ds, o));
     std::copy_n(zr, l, std::copy_n(narrow_.next_obs.data() + r * ds, ds, no));
   }
-  std::copy(narrow_.action.begin(), narrow_.action.end(), wide_.action.begin());
-  std::copy(narrow_.reward.begin(), narrow_.reward.end(), wide_.reward.begin());
-  std::copy(narrow_.not_terminated.begin(), narrow_.not_terminated.end(),
-            wide_.not_terminated.begin());
+  std::copy_n(narrow_.action.begin(), rows * dims_.act_dim, wide_.action.begin());
+  std::copy_n(narrow_.reward.begin(), rows, wide_.reward.begin());
+  std::copy_n(narrow_.not_terminated.begin(), rows, wide_.not_terminated.begin());
   timer.Lap(&encoder_seconds_);
-  nn::MatrixView d_obs = nn::View(d_obs_);
-  const double loss = sac_->UpdateFromBatch(wide_, &d_obs);
-  double sac_seconds = 0.0;  // the SAC learner times its own stages
-  timer.Lap(&sac_seconds);
-  SumZGradients(nn::View(d_obs_), b, ds, nn::View(d_z_));
-  encoder_params_.ZeroGrad();
-  encoder_->Backward(nn::View(context_), nn::View(d_z_), static_cast<float>(config_.kl_lambda),
-                     train_cache_);
-  encoder_adam_->Step(encoder_params_);
-  timer.Lap(&encoder_seconds_);
+  const double loss = EncoderAndCriticStep(slots);
+  ActorStep(slots);
+  ++updates_;
   return loss;
+}
+
+// The critic's and the encoder's per-slot gradients (part: [critic | encoder]), summed over
+// every rank's slots on the tree, then their Adam steps. The loss and the KL (reported, and
+// the objective of the gradient tests) are summed in double in slot order on rank 0 and
+// broadcast.
+double PearlLearner::EncoderAndCriticStep(int slots) {
+  const int64_t b = sac_config_.batch_size, rows = slots * b;
+  const int64_t critic = sac_->CriticPartSize(), encoder = encoder_params_.size();
+  const int64_t part = critic + encoder;
+  LapTimer timer;
+  double sac_seconds = 0.0;  // the SAC learner times its own stages
+  std::vector<double>& terms = slot_terms_;  // (slots x 2) squared errors, KL
+  terms.assign(2 * slots, 0.0);
+  if (slots > 0) {
+    sac_->CriticPartGrads(wide_, rows, b, parts_.data(), part, nn::TopRows(d_obs_, rows));
+    timer.Lap(&sac_seconds);
+    SumZGradients(nn::TopRows(d_obs_, rows), b, dims_.obs_dim, nn::TopRows(d_z_, slots));
+    encoder_->BackwardByTask(nn::TopRows(context_, offsets_[slots]), nn::TopRows(d_z_, slots),
+                             static_cast<float>(config_.kl_lambda), train_cache_,
+                             parts_.data() + critic, part);
+    const nn::ConstMatrixView kl = encoder_->Kl(train_cache_);
+    for (int j = 0; j < slots; ++j) {
+      terms[2 * j] = sac_->SquaredErrors(j * b, b);
+      terms[2 * j + 1] = kl.Row(j)[0];
+    }
+    timer.Lap(&encoder_seconds_);
+  }
+  const std::span<float> sum = std::span(summed_).first(part);
+  comm_->TreeSumAllRanges(std::span(parts_).first(slots * part), part, starts_, sum);
+  const std::vector<double> all = comm_->GatherToRoot(std::span<const double>(terms));
+  double totals[2] = {0.0, 0.0};
+  for (size_t i = 0; i < all.size(); ++i) totals[i % 2] += all[i];
+  comm_->Broadcast(std::as_writable_bytes(std::span(totals)));
+  timer.Lap(&reduce_seconds_);
+  sac_->ApplyCriticParts(sum.first(critic));
+  timer.Lap(&sac_seconds);
+  const std::span<const float> encoder_sum = sum.subspan(critic, encoder);
+  std::copy(encoder_sum.begin(), encoder_sum.end(), encoder_params_.grads().begin());
+  encoder_adam_->Step(encoder_params_);
+  last_kl_ = totals[1];
+  timer.Lap(&encoder_seconds_);
+  return totals[0] / (static_cast<double>(b) * config_.meta_batch);
+}
+
+void PearlLearner::ActorStep(int slots) {
+  const int64_t b = sac_config_.batch_size, part = sac_->ActorPartSize();
+  LapTimer timer;
+  double sac_seconds = 0.0;  // the SAC learner times its own stages
+  if (slots > 0) sac_->ActorPartGrads(wide_, slots * b, b, actor_streams_, parts_.data(), part);
+  timer.Lap(&sac_seconds);
+  const std::span<float> sum = std::span(summed_).first(part);
+  comm_->TreeSumAllRanges(std::span(parts_).first(slots * part), part, starts_, sum);
+  timer.Lap(&reduce_seconds_);
+  sac_->ApplyActorParts(sum);
 }
 
 std::string PearlLearner::LearningStages() const {
   char line[240];
-  std::snprintf(line, sizeof line, "%s, meta-batch and encoder %.2f", sac_->LearningStages().c_str(),
-                encoder_seconds_);
+  std::snprintf(line, sizeof line, "%s, meta-batch and encoder %.2f, reduce %.2f",
+                sac_->LearningStages().c_str(), encoder_seconds_, reduce_seconds_);
   return line;
 }
 
@@ -179,16 +265,16 @@ void PearlLearner::InferOne(const float* context, int64_t n, Rng& rng, float* z)
   std::copy_n(encoder_->Z(act_cache_).data, config_.latent, z);
 }
 
-void PearlLearner::SetPriorZ(int env, int num_envs) {
+void PearlLearner::SetPriorZ(int env, int num_envs, Rng& rng) {
   if (collect_z_.rows() != num_envs) collect_z_.setZero(num_envs, config_.latent);
-  for (int j = 0; j < config_.latent; ++j)
-    collect_z_(env, j) = static_cast<float>(collect_rng_.Normal());
+  for (int j = 0; j < config_.latent; ++j) collect_z_(env, j) = static_cast<float>(rng.Normal());
 }
 
-void PearlLearner::SetPosteriorZ(int env, int num_envs, const ReplayBuffer& encoder_buffer) {
+void PearlLearner::SetPosteriorZ(int env, int num_envs, const ReplayBuffer& encoder_buffer,
+                                 Rng& rng) {
   if (collect_z_.rows() != num_envs) collect_z_.setZero(num_envs, config_.latent);
-  CopyContext(encoder_buffer, config_.embedding_batch, collect_rng_, act_context_.data());
-  InferOne(act_context_.data(), config_.embedding_batch, collect_rng_, &collect_z_(env, 0));
+  CopyContext(encoder_buffer, config_.embedding_batch, rng, act_context_.data());
+  InferOne(act_context_.data(), config_.embedding_batch, rng, &collect_z_(env, 0));
 }
 
 void PearlLearner::ActWithZ(nn::ConstMatrixView obs, const nn::RowMatrix& z, ActionMode mode,
@@ -243,30 +329,27 @@ void PearlLearner::ObserveContext(const StepRows& s) {
 
 // ---- files ----
 // Checkpoint: <group>/sac/ (the SAC learner's), <group>/nn/encoder (with Adam),
-// <group>/rng/{task,context,batch,z,collect} (5 x 4).
+// <group>/rng/task (4), <group>/updates (1; numbers the slots' streams).
 
 void PearlLearner::Save(h5::File& f, const std::string& g) const {
   sac_->Save(f, g + "/sac");
   const std::vector<storage::CheckpointEntry> e = {
       {g + "/nn/encoder", const_cast<nn::ParamSet*>(&encoder_params_), encoder_adam_.get()}};
   storage::WriteCheckpointEntries(f, e);  // the entry only read
-  const std::vector<Rng> rngs = {task_rng_, context_rng_, batch_rng_, z_rng_, collect_rng_};
-  WriteVector(f, g + "/rng/streams", PackStates(rngs), {rngs.size(), 4});
+  WriteVector(f, g + "/rng/task", PackStates(std::span<const Rng>(&task_rng_, 1)));
+  WriteVector(f, g + "/updates", std::vector<int64_t>{updates_});
 }
 
 void PearlLearner::Load(const h5::File& f, const std::string& g) {
-  std::vector<Rng> rngs(5);
-  const auto states = ReadVector<uint64_t>(f, g + "/rng/streams", {5, 4});
+  const auto task = ReadVector<uint64_t>(f, g + "/rng/task", {4});
+  const int64_t updates = ReadVector<int64_t>(f, g + "/updates", {1})[0];
+  if (updates < 0) f.Fail(g + "/updates", "negative (corrupt data)");
   sac_->Load(f, g + "/sac");
   const std::vector<storage::CheckpointEntry> e = {
       {g + "/nn/encoder", &encoder_params_, encoder_adam_.get()}};
   storage::ReadCheckpointEntries(f, e);
-  UnpackStates(states, rngs);
-  task_rng_ = rngs[0];
-  context_rng_ = rngs[1];
-  batch_rng_ = rngs[2];
-  z_rng_ = rngs[3];
-  collect_rng_ = rngs[4];
+  UnpackStates(task, std::span<Rng>(&task_rng_, 1));
+  updates_ = updates;
 }
 
 void PearlLearner::SavePolicy(const std::string& path, const std::string& family,

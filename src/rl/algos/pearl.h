@@ -7,6 +7,10 @@
 // encoder (its gradient w.r.t. the z inputs, plus kl_lambda times the KL to the prior); V and
 // the policy see z as data. The data collection and the schedule are the loop's
 // (rl/algos/pearl_loop.h); this file is the maths and the task latents of acting.
+// Over MPI ranks (docs/distributed.md, "PEARL") each rank holds a contiguous block of the
+// training tasks' buffers and computes the meta-batch slots of its tasks; every weight gradient
+// is a sum of per-slot gradients over one fixed tree of the meta_batch slots, so a run gives
+// the same bits on any number of ranks.
 #pragma once
 
 #include <memory>
@@ -15,6 +19,7 @@
 #include <vector>
 
 #include "common/config_fields.h"
+#include "dist/communicator.h"
 #include "nn/adam.h"
 #include "nn/context_encoder.h"
 #include "rl/algos/sac.h"
@@ -59,6 +64,9 @@ struct PearlDims {
   int obs_dim = 0, act_dim = 0;
   int num_train_tasks = 0;
   uint64_t seed = 0;
+  // The run's processes; this one holds the training tasks comm->BlockOf(num_train_tasks).
+  // null: one process.
+  dist::Communicator* comm = nullptr;
 };
 
 class PearlLearner : public EvalPolicy {
@@ -67,17 +75,19 @@ class PearlLearner : public EvalPolicy {
   PearlLearner(const PearlConfig& config, const SacConfig& sac, const PearlDims& dims);
   ~PearlLearner() override;
 
-  // One gradient step: meta_batch training tasks drawn with replacement, each with a context
-  // of embedding_batch transitions from its encoder buffer and sac.batch_size transitions from
-  // its RL buffer (both uniform with replacement). Returns the critic loss.
+  // One gradient step: meta_batch training tasks drawn with replacement (the same draw on
+  // every rank), sorted by task, each slot with a context of embedding_batch transitions from
+  // its task's encoder buffer and sac.batch_size transitions from its RL buffer (both uniform
+  // with replacement, from the slot's own streams). The buffers are this rank's tasks' (task
+  // block().lo + i at i). Returns the critic loss.
   double Update(const MultiTaskReplay& rl_buffers, const MultiTaskReplay& encoder_buffers);
 
   // ---- acting in the loop's collection environments (num_envs rows) ----
-  // z of env e ~ N(0, I).
-  void SetPriorZ(int env, int num_envs);
+  // z of env e ~ N(0, I), from `rng` (the env's task's stream).
+  void SetPriorZ(int env, int num_envs, Rng& rng);
   // z of env e ~ q(z | c), c = embedding_batch transitions of `encoder_buffer` (oyster's
   // posterior collection re-infers from the task's encoder buffer after every trajectory).
-  void SetPosteriorZ(int env, int num_envs, const ReplayBuffer& encoder_buffer);
+  void SetPosteriorZ(int env, int num_envs, const ReplayBuffer& encoder_buffer, Rng& rng);
   // Sampled actions with each env's z; obs (num_envs x obs_dim), one stream per row.
   void Explore(nn::ConstMatrixView obs, std::span<Rng> rngs, nn::MatrixView actions);
 
@@ -109,11 +119,18 @@ class PearlLearner : public EvalPolicy {
   nn::ParamSet& encoder_params() { return encoder_params_; }
   const PearlConfig& config() const { return config_; }
   double last_kl() const { return last_kl_; }
-  double LearningSeconds() const { return sac_->LearningSeconds() + encoder_seconds_; }
+  // This rank's training tasks.
+  dist::Block block() const { return block_; }
+  double LearningSeconds() const {
+    return sac_->LearningSeconds() + encoder_seconds_ + reduce_seconds_;
+  }
   std::string LearningStages() const;
 
  private:
-  void SampleMetaBatch(const MultiTaskReplay& rl_buffers, const MultiTaskReplay& encoder_buffers);
+  // Draws the meta-batch and fills this rank's slots; returns their count.
+  int SampleMetaBatch(const MultiTaskReplay& rl_buffers, const MultiTaskReplay& encoder_buffers);
+  double EncoderAndCriticStep(int slots);
+  void ActorStep(int slots);
   void CopyContext(const ReplayBuffer& buffer, int64_t n, Rng& rng, float* out) const;
   void ActWithZ(nn::ConstMatrixView obs, const nn::RowMatrix& z, ActionMode mode,
                 std::span<Rng> rngs, nn::MatrixView actions);
@@ -126,9 +143,16 @@ class PearlLearner : public EvalPolicy {
   nn::ParamSet encoder_params_;
   std::unique_ptr<nn::ContextEncoder> encoder_;
   std::unique_ptr<nn::Adam> encoder_adam_;
-  Rng task_rng_, context_rng_, batch_rng_, z_rng_, collect_rng_;
+  std::unique_ptr<dist::Communicator> own_comm_;  // one process: the local one
+  dist::Communicator* comm_;
+  dist::Block block_;
+  Rng task_rng_;                    // the meta-batches' tasks, the same on every rank
+  int64_t updates_ = 0;             // numbers the slots' streams
+  std::vector<int> slot_task_;      // (meta_batch) the last meta-batch's tasks, sorted
+  std::vector<int64_t> starts_;     // (ranks + 1) every rank's first slot, then meta_batch
+  std::vector<Rng> z_streams_, actor_streams_;  // (this rank's slots)
   std::vector<Rng> eval_rng_;  // (eval envs) reset at every ResetContext
-  double last_kl_ = 0.0, encoder_seconds_ = 0.0;
+  double last_kl_ = 0.0, encoder_seconds_ = 0.0, reduce_seconds_ = 0.0;
 
   // workspace of Update, sized once
   StackedBatch narrow_;  // (meta_batch x batch) rows as stored
@@ -138,6 +162,9 @@ class PearlLearner : public EvalPolicy {
   nn::ContextEncoderCache train_cache_, act_cache_;
   nn::RowMatrix d_obs_;  // (meta_batch*batch x obs_dim+latent)
   nn::RowMatrix d_z_;    // (meta_batch x latent)
+  std::vector<float> parts_;   // (this rank's slots x part size) per-slot gradients
+  std::vector<float> summed_;  // (part size) their tree sum over all slots
+  std::vector<double> slot_terms_;  // (this rank's slots x 2) squared errors, KL
   // acting
   nn::RowMatrix collect_z_, eval_z_;  // (envs x latent)
   nn::RowMatrix wide_obs_;            // (envs x obs_dim+latent)

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <array>
 
 #include <oneapi/tbb/global_control.h>
 
@@ -19,11 +20,14 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-constexpr uint64_t kExploreStream = 0x9ea1'e000;
+// per training task t: stream base + t
+constexpr uint64_t kExploreStream = 0x9ea1'e000'0000;
+constexpr uint64_t kCollectStream = 0x9ea1'c011'0000;
+constexpr uint64_t kSimStream = 0x9ea1'5133'0000;
 constexpr uint64_t kTaskStream = 0x9ea1'7a50;
 constexpr uint64_t kEvalSeedSalt = 0x5eed'9ea1'0000'0001ULL;
 constexpr const char* kFormat = "apb-pearl-checkpoint";
-constexpr int64_t kFormatVersion = 1;
+constexpr int64_t kFormatVersion = 2;  // 2: per-task streams, per-slot update streams
 
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
@@ -51,8 +55,11 @@ void PearlRunConfig::Validate() const {
   ValidateFields(sac, "sac");
 }
 
-PearlLoop::PearlLoop(const PearlRunConfig& config)
-    : config_(config), task_rng_(config.loop.seed, kTaskStream) {
+PearlLoop::PearlLoop(const PearlRunConfig& config, dist::Communicator* comm)
+    : config_(config),
+      own_comm_(comm == nullptr ? dist::MakeLocalCommunicator() : nullptr),
+      comm_(comm == nullptr ? own_comm_.get() : comm),
+      task_rng_(config.loop.seed, kTaskStream) {
   config_.Validate();
   const PearlLoopConfig& c = config_.loop;
   const std::string test_family = c.test_family.empty() ? c.family : c.test_family;
@@ -63,7 +70,8 @@ PearlLoop::PearlLoop(const PearlRunConfig& config)
                 "widths than " + c.family);
   const int tasks = static_cast<int>(c.params.size());
   learner_ = std::make_unique<PearlLearner>(config_.pearl, config_.sac,
-                                            PearlDims{ds, da, tasks, c.seed});
+                                            PearlDims{ds, da, tasks, c.seed, comm_});
+  const dist::Block block = learner_->block();
   const int n = std::min(c.tasks_per_iteration, tasks);
   const sim::SimOptions options{.never_terminate = c.never_terminate};
   sim_params_.assign(c.params.begin(), c.params.begin() + n);
@@ -77,12 +85,17 @@ PearlLoop::PearlLoop(const PearlRunConfig& config)
       EvalProtocol{.episodes = c.eval_episodes, .mode = ActionMode::kDeterministic,
                    .carry_context = true},
       c.seed ^ kEvalSeedSalt, c.num_threads, options);
-  rl_ = std::make_unique<MultiTaskReplay>(tasks, c.buffer_size, ds, da);
+  rl_ = std::make_unique<MultiTaskReplay>(block.size(), c.buffer_size, ds, da);
   // whole episodes: a phase may overrun its budget by up to one episode
   encoder_capacity_ =
       std::max(c.initial_steps, c.prior_steps + c.posterior_steps) + sim_->horizon();
-  enc_ = std::make_unique<MultiTaskReplay>(tasks, encoder_capacity_, ds, da);
-  for (int e = 0; e < n; ++e) explore_rng_.emplace_back(c.seed, kExploreStream + e);
+  enc_ = std::make_unique<MultiTaskReplay>(block.size(), encoder_capacity_, ds, da);
+  for (int64_t t = block.lo; t < block.hi; ++t) {
+    explore_rng_.emplace_back(c.seed, kExploreStream + t);
+    collect_rng_.emplace_back(c.seed, kCollectStream + t);
+    sim_rng_.emplace_back(c.seed, kSimStream + t);
+  }
+  env_rng_.resize(n);
   obs_.setZero(n, ds);
   actions_.setZero(n, da);
 }
@@ -93,49 +106,78 @@ void PearlLoop::ClearEncoderBuffer(int task) {
   enc_->mutable_task(task) = ReplayBuffer(encoder_capacity_, sim_->obs_dim(), sim_->act_dim());
 }
 
+void PearlLoop::UseTaskSimStreams(const std::vector<int>& tasks) {
+  sim::BatchSimState state = sim_->SaveState();
+  for (size_t e = 0; e < tasks.size(); ++e) {
+    const auto words = sim_rng_[tasks[e]].State();
+    std::copy(words.begin(), words.end(), state.rng.begin() + 4 * e);
+  }
+  sim_->RestoreState(state);
+}
+
+Rng PearlLoop::SimStream(int env) const {
+  const sim::BatchSimState state = sim_->SaveState();
+  std::array<uint64_t, 4> words;
+  std::copy_n(state.rng.begin() + 4 * env, 4, words.begin());
+  Rng rng;
+  rng.SetState(words);
+  return rng;
+}
+
+// A task's data depend on its own streams only: its env's stream is swapped in before the
+// reset and taken back when its last episode ends, its exploration and z streams likewise;
+// envs past `tasks` and finished ones step on with streams that are thrown away.
 void PearlLoop::Collect(const std::vector<int>& tasks, int64_t steps, bool posterior,
                         bool into_encoder) {
   if (steps == 0 || tasks.empty()) return;
   const int n = sim_->num_envs(), m = static_cast<int>(tasks.size()), ds = sim_->obs_dim(),
             da = sim_->act_dim();
   APB_CHECK(m <= n);
-  std::vector<double> params(n, config_.loop.params[tasks[0]]);  // idle envs repeat task 0
-  for (int e = 0; e < m; ++e) params[e] = config_.loop.params[tasks[e]];
+  const int64_t lo = learner_->block().lo;
+  std::vector<double> params(n, config_.loop.params[lo + tasks[0]]);  // idle envs repeat task 0
+  for (int e = 0; e < m; ++e) params[e] = config_.loop.params[lo + tasks[e]];
   if (params != sim_params_) {
     sim_->SetParams(params);
     sim_params_ = params;
   }
+  UseTaskSimStreams(tasks);
   sim_->Reset();
-  for (int e = 0; e < n; ++e) learner_->SetPriorZ(e, n);
+  for (int e = 0; e < n; ++e) {
+    env_rng_[e] = e < m ? explore_rng_[tasks[e]] : Rng(config_.loop.seed, kExploreStream - 1 - e);
+    if (e < m) learner_->SetPriorZ(e, n, collect_rng_[tasks[e]]);
+  }
   std::vector<int64_t> count(m, 0);
   int active = m;
   std::vector<uint8_t> on(m, 1);
   while (active > 0) {
     std::copy(sim_->obs().begin(), sim_->obs().end(), obs_.data());
-    learner_->Explore(nn::View(obs_), explore_rng_, nn::View(actions_));
+    learner_->Explore(nn::View(obs_), env_rng_, nn::View(actions_));
     const auto t0 = Clock::now();
     sim_->Step(Flat(actions_), n, da);
     sim_seconds_ += Seconds(t0);
     for (int e = 0; e < m; ++e) {
       if (!on[e]) continue;
+      const int t = tasks[e];
       const bool term = sim_->terminated()[e], trunc = sim_->truncated()[e];
       const float* next = ((term || trunc) ? sim_->final_obs() : sim_->obs()).data() +
                           static_cast<size_t>(e) * ds;
       const std::span<const float> o(obs_.data() + static_cast<size_t>(e) * ds, ds);
       const std::span<const float> a(actions_.data() + static_cast<size_t>(e) * da, da);
       const std::span<const float> no(next, ds);
-      rl_->mutable_task(tasks[e]).Add(o, a, sim_->rewards()[e], no, term, trunc);
-      if (into_encoder) enc_->mutable_task(tasks[e]).Add(o, a, sim_->rewards()[e], no, term, trunc);
+      rl_->mutable_task(t).Add(o, a, sim_->rewards()[e], no, term, trunc);
+      if (into_encoder) enc_->mutable_task(t).Add(o, a, sim_->rewards()[e], no, term, trunc);
       ++count[e];
-      ++env_steps_;
+      ++local_env_steps_;
       if (!(term || trunc)) continue;
       if (count[e] >= steps) {
         on[e] = 0;
         --active;
+        explore_rng_[t] = env_rng_[e];
+        sim_rng_[t] = SimStream(e);
       } else if (posterior) {
-        learner_->SetPosteriorZ(e, n, enc_->task(tasks[e]));
+        learner_->SetPosteriorZ(e, n, enc_->task(t), collect_rng_[t]);
       } else {
-        learner_->SetPriorZ(e, n);
+        learner_->SetPriorZ(e, n, collect_rng_[t]);
       }
     }
   }
@@ -144,31 +186,46 @@ void PearlLoop::Collect(const std::vector<int>& tasks, int64_t steps, bool poste
 void PearlLoop::Iterate() {
   const PearlLoopConfig& c = config_.loop;
   const int tasks = static_cast<int>(c.params.size()), n = sim_->num_envs();
+  const dist::Block block = learner_->block();
   if (iteration_ == 0) {
-    for (int t0 = 0; t0 < tasks; t0 += n) {
+    for (int t0 = 0; t0 < block.size(); t0 += n) {
       std::vector<int> group;
-      for (int t = t0; t < std::min(tasks, t0 + n); ++t) group.push_back(t);
+      for (int t = t0; t < std::min<int>(block.size(), t0 + n); ++t) group.push_back(t);
       Collect(group, c.initial_steps, false, true);
     }
   }
-  // n distinct tasks (partial Fisher-Yates), so that they can share the lockstep batch
+  // n distinct tasks (partial Fisher-Yates), so that they can share the lockstep batch; the
+  // same draw on every rank, each collecting its own
   std::vector<int> order(tasks);
   for (int t = 0; t < tasks; ++t) order[t] = t;
   for (int i = 0; i < n; ++i)
     std::swap(order[i], order[i + static_cast<int>(task_rng_.Below(tasks - i))]);
-  const std::vector<int> chosen(order.begin(), order.begin() + n);
-  for (int t : chosen) ClearEncoderBuffer(t);
-  Collect(chosen, c.prior_steps, false, true);
-  Collect(chosen, c.posterior_steps, true, true);
-  Collect(chosen, c.extra_posterior_steps, true, false);
+  std::vector<int> mine;  // local indices
+  for (int i = 0; i < n; ++i)
+    if (order[i] >= block.lo && order[i] < block.hi) mine.push_back(order[i] - block.lo);
+  for (int t : mine) ClearEncoderBuffer(t);
+  Collect(mine, c.prior_steps, false, true);
+  Collect(mine, c.posterior_steps, true, true);
+  Collect(mine, c.extra_posterior_steps, true, false);
   for (int64_t s = 0; s < c.train_steps; ++s) {
     last_loss_ = learner_->Update(*rl_, *enc_);
     ++updates_;
   }
+  CountEnvSteps();
   ++iteration_;
 }
 
+void PearlLoop::CountEnvSteps() {
+  const double mine = static_cast<double>(local_env_steps_);  // exact below 2^53
+  const std::vector<double> all = comm_->GatherToRoot(std::span(&mine, 1));
+  if (comm_->rank() > 0) return;
+  double sum = 0.0;
+  for (double v : all) sum += v;
+  env_steps_ = static_cast<int64_t>(sum);
+}
+
 EvalPoint PearlLoop::Evaluate() {
+  if (comm_->rank() > 0) return {env_steps_, {}};
   const EvalPoint all = evaluator_->Run(*learner_, env_steps_);
   const std::vector<double>& r = evaluator_->episode_returns();
   const size_t k = config_.loop.eval_episodes;
@@ -221,11 +278,12 @@ void PearlLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
 
 // ---- files ----
 // Checkpoint (format "apb-pearl-checkpoint"; header attributes as every loop's):
-//   loop/{iteration,env_steps,updates,last_loss} (1); loop/explore_rng (n x 4);
+//   loop/{iteration,env_steps,updates,last_loss} (1); loop/{explore,collect,sim}_rng (tasks x 4);
 //   loop/task_rng (4); loop/sim_params (n); loop/curve_*; loop/eval_returns (m x tests*k)
 //   sim/, eval/, replay/, encoder_replay/, learner/ as their components write them.
 
 void PearlLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
+  if (comm_->size() > 1) throw Error("pearl: runs over several MPI ranks write no checkpoints yet");
   WriteAtomically(path, [&](const std::string& tmp) {
     h5::File f = h5::File::Create(tmp);
     WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
@@ -233,7 +291,10 @@ void PearlLoop::SaveCheckpoint(const std::string& path, const RunDescription& ru
     WriteVector(f, "loop/env_steps", std::vector<int64_t>{env_steps_});
     WriteVector(f, "loop/updates", std::vector<int64_t>{updates_});
     WriteVector(f, "loop/last_loss", std::vector<double>{last_loss_});
-    WriteVector(f, "loop/explore_rng", PackStates(explore_rng_), {explore_rng_.size(), 4});
+    const hsize_t tasks = explore_rng_.size();
+    WriteVector(f, "loop/explore_rng", PackStates(explore_rng_), {tasks, 4});
+    WriteVector(f, "loop/collect_rng", PackStates(collect_rng_), {tasks, 4});
+    WriteVector(f, "loop/sim_rng", PackStates(sim_rng_), {tasks, 4});
     WriteVector(f, "loop/task_rng", PackStates(std::span<const Rng>(&task_rng_, 1)));
     WriteVector(f, "loop/sim_params", sim_params_);
     WriteCurve(f, "loop", curve_, test_params_.size());
@@ -251,6 +312,7 @@ void PearlLoop::SaveCheckpoint(const std::string& path, const RunDescription& ru
 }
 
 void PearlLoop::LoadCheckpoint(const std::string& path, const RunDescription& run) {
+  if (comm_->size() > 1) throw Error("pearl: runs over several MPI ranks cannot resume yet");
   if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
   const h5::File f = h5::File::OpenReadOnly(path);
   if (f.ReadStringAttribute("/", "format") != kFormat) f.Fail("/", "not a pearl run checkpoint");
@@ -268,8 +330,10 @@ void PearlLoop::LoadCheckpoint(const std::string& path, const RunDescription& ru
                                  ", past this run's budget of " +
                                  std::to_string(config_.loop.iterations));
   const double last_loss = ReadVector<double>(f, "loop/last_loss", {1})[0];
-  const hsize_t n = explore_rng_.size(), tests = test_params_.size();
-  const auto explore = ReadVector<uint64_t>(f, "loop/explore_rng", {n, 4});
+  const hsize_t n = sim_params_.size(), tasks = explore_rng_.size(), tests = test_params_.size();
+  const auto explore = ReadVector<uint64_t>(f, "loop/explore_rng", {tasks, 4});
+  const auto collect = ReadVector<uint64_t>(f, "loop/collect_rng", {tasks, 4});
+  const auto sim_rng = ReadVector<uint64_t>(f, "loop/sim_rng", {tasks, 4});
   const auto task_rng = ReadVector<uint64_t>(f, "loop/task_rng", {4});
   auto sim_params = ReadVector<double>(f, "loop/sim_params", {n});
   std::vector<EvalPoint> curve = ReadCurve(f, "loop", tests);
@@ -286,9 +350,11 @@ void PearlLoop::LoadCheckpoint(const std::string& path, const RunDescription& ru
   }
   sim_->RestoreState(sim_state);
   UnpackStates(explore, explore_rng_);
+  UnpackStates(collect, collect_rng_);
+  UnpackStates(sim_rng, sim_rng_);
   UnpackStates(task_rng, std::span<Rng>(&task_rng_, 1));
   iteration_ = iteration;
-  env_steps_ = env_steps;
+  env_steps_ = local_env_steps_ = env_steps;
   updates_ = updates;
   last_loss_ = last_loss;
   curve_ = std::move(curve);

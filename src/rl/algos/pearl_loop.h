@@ -9,6 +9,10 @@
 // on the test tasks (the OOD task): eval_episodes consecutive episodes per task with the context
 // carried across them (rl/evaluation.h), deterministic actions; the curve's point is the last
 // episode's return (oyster's AverageReturn_all_test_tasks), at the training env steps so far.
+// Over MPI ranks (docs/distributed.md, "PEARL") each rank collects its own block of the
+// training tasks (the chosen tasks of an iteration that are its) and holds their buffers; every
+// task draws from its own streams, so its data do not depend on which tasks share its lockstep
+// batch or rank. Rank 0 evaluates and holds the run's env step count.
 // Why a loop of its own and not the off-policy loop: PEARL's environments change task every
 // phase, its data go to two kinds of buffer, and its updates come in blocks per iteration over
 // a meta-batch of tasks rather than one learner per environment; hosting that in
@@ -22,6 +26,7 @@
 #include <vector>
 
 #include "common/config_fields.h"
+#include "dist/communicator.h"
 #include "rl/algos/pearl.h"
 #include "rl/evaluation.h"
 #include "rl/replay_buffer.h"
@@ -91,12 +96,14 @@ void VisitFields(PearlRunConfig& c, V& v) {
 
 class PearlLoop : public TrainingRun {
  public:
-  explicit PearlLoop(const PearlRunConfig& config);
+  // comm: the run's processes (null: one process); more ranks than training tasks are refused.
+  explicit PearlLoop(const PearlRunConfig& config, dist::Communicator* comm = nullptr);
   ~PearlLoop() override;
 
   void Run(const std::function<void(const RunProgress&)>& on_progress,
            const std::function<void(const EvalPoint&)>& on_eval = {},
            double progress_seconds = 1.0) override;
+  // Rank 0 evaluates; the other ranks return the point without returns.
   EvalPoint Evaluate();
 
   // The run's unit is the iteration; evaluation points sit at training env steps.
@@ -119,18 +126,25 @@ class PearlLoop : public TrainingRun {
 
   const PearlRunConfig& config() const { return config_; }
   PearlLearner& learner() { return *learner_; }
+  // The run's training env steps (every rank's, as of the last iteration; on rank 0).
   int64_t env_steps() const { return env_steps_; }
   const std::vector<double>& test_params() const { return test_params_; }
   // Every evaluation's returns, (test tasks x eval_episodes) each, in episode order.
   const std::vector<std::vector<double>>& eval_episode_returns() const { return eval_returns_; }
+  // This rank's training tasks' buffers (task learner().block().lo + i at i).
   const MultiTaskReplay& replay() const { return *rl_; }
   const MultiTaskReplay& encoder_replay() const { return *enc_; }
 
  private:
   void Iterate();
-  // Collects `steps` per task (whole episodes) for `tasks` (at most num_envs) in lockstep.
+  // Collects `steps` per task (whole episodes) for `tasks` (this rank's, local indices, at
+  // most num_envs) in lockstep, each from its own streams.
   void Collect(const std::vector<int>& tasks, int64_t steps, bool posterior, bool into_encoder);
+  // Environment e draws from local task tasks[e]'s stream.
+  void UseTaskSimStreams(const std::vector<int>& tasks);
+  Rng SimStream(int env) const;
   void ClearEncoderBuffer(int task);
+  void CountEnvSteps();
 
   PearlRunConfig config_;
   std::vector<double> test_params_;
@@ -139,10 +153,15 @@ class PearlLoop : public TrainingRun {
   std::unique_ptr<Evaluator> evaluator_;
   std::unique_ptr<MultiTaskReplay> rl_, enc_;
   int64_t encoder_capacity_ = 0;
-  std::vector<Rng> explore_rng_;  // (collection envs)
-  Rng task_rng_;                  // the tasks of each iteration's collection
+  std::unique_ptr<dist::Communicator> own_comm_;  // one process: the local one
+  dist::Communicator* comm_;
+  // (this rank's tasks) each task's streams: exploration, its collection z, its env's
+  std::vector<Rng> explore_rng_, collect_rng_, sim_rng_;
+  std::vector<Rng> env_rng_;      // (collection envs) the exploration streams while collecting
+  Rng task_rng_;                  // the tasks of each iteration's collection (every rank's)
   std::vector<double> sim_params_;
   int64_t iteration_ = 0, env_steps_ = 0, updates_ = 0;
+  int64_t local_env_steps_ = 0;  // this rank's tasks' env steps
   double last_loss_ = 0.0;
   double sim_seconds_ = 0.0, eval_seconds_ = 0.0;
   std::vector<EvalPoint> curve_;

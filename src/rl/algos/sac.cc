@@ -82,6 +82,7 @@ SacLearner::SacLearner(const SacConfig& config, const LearnerDims& dims,
   target_critic_cache_ = nets_->critic_target.MakeCache(rows);
   if (nets_->value) value_cache_ = nets_->value->MakeCache(rows);
   target_y_.setZero(rows, 1);
+  sq_error_.assign(rows, 0.0);
   value_target_.setZero(rows, 1);
   d_q1_.setZero(rows, 1);
   d_q2_.setZero(rows, 1);
@@ -141,32 +142,37 @@ double SacLearner::Update(const MultiTaskReplay& replay) {
   return UpdateFromBatch(batch_);
 }
 
-double SacLearner::UpdateFromBatch(const StackedBatch& batch, nn::MatrixView* d_obs) {
+double SacLearner::UpdateFromBatch(const StackedBatch& batch) {
   APB_CHECK(batch.num_tasks == dims_.num_learners && batch.batch == config_.batch_size &&
             batch.obs_dim == dims_.obs_dim && batch.act_dim == dims_.act_dim);
   LapTimer timer;
   ++num_updates_;
-  const double critic_loss = CriticStep(batch, d_obs);
+  const double critic_loss = CriticStep(batch);
   timer.Lap(&timing_.critic);
   ActorAndValueStep(batch);
   timer.Lap(&timing_.actor);
   if (config_.learn_alpha) AlphaStep(batch);
   timer.Lap(&timing_.alpha);
+  PolyakStep();
+  timer.Lap(&timing_.polyak);
+  return critic_loss;
+}
+
+void SacLearner::PolyakStep() {
   if (nets_->value) {
     nn::PolyakUpdate(nets_->value_params, config_.tau, nets_->value_target_params);
   } else {
     nn::PolyakUpdate(nets_->critic.params(), config_.tau, nets_->critic_target.params());
   }
-  timer.Lap(&timing_.polyak);
-  return critic_loss;
 }
 
 // y = scale r + γ (1 - terminated) (min Q'(s', a') - α log π(a'|s')), a' ~ π(s');
 // with a V network y = scale r + γ (1 - terminated) V'(s'). Loss of learner k: mse(Q1, y) +
-// mse(Q2, y) over its rows.
-double SacLearner::CriticStep(const StackedBatch& batch, nn::MatrixView* d_obs) {
+// mse(Q2, y) over its batch_size rows. Fills d_q1_, d_q2_ for the first `rows` rows of
+// `batch` (rows_per_task per learner); returns their sum of squared errors.
+double SacLearner::CriticErrors(const StackedBatch& batch, int64_t rows, int64_t rows_per_task) {
   SacNetworks& n = *nets_;
-  const int64_t b = batch.batch, rows = batch.rows();
+  const int64_t b = rows_per_task;
   const nn::ConstMatrixView obs{batch.obs.data(), rows, dims_.obs_dim};
   const nn::ConstMatrixView act{batch.action.data(), rows, dims_.act_dim};
   const nn::ConstMatrixView next_obs{batch.next_obs.data(), rows, dims_.obs_dim};
@@ -193,40 +199,42 @@ double SacLearner::CriticStep(const StackedBatch& batch, nn::MatrixView* d_obs) 
   const float* q1 = n.critic.Q(critic_cache_, 0, rows).data;
   const float* q2 = n.critic.Q(critic_cache_, 1, rows).data;
   double loss = 0.0;
-  const float grad_scale = 2.0f / static_cast<float>(b);
+  const float grad_scale = 2.0f / static_cast<float>(config_.batch_size);
   for (int64_t r = 0; r < rows; ++r) {
     const float e1 = q1[r] - target_y_(r, 0), e2 = q2[r] - target_y_(r, 0);
     d_q1_(r, 0) = grad_scale * e1;
     d_q2_(r, 0) = grad_scale * e2;
-    loss += static_cast<double>(e1) * e1 + static_cast<double>(e2) * e2;
+    sq_error_[r] = static_cast<double>(e1) * e1 + static_cast<double>(e2) * e2;
+    loss += sq_error_[r];
   }
-  n.critic.params().ZeroGrad();
-  // asking for the action gradient makes the critics keep their whole input gradient
-  nn::MatrixView d_action = nn::View(d_action_);
-  n.critic.Backward(nn::View(d_q1_), nn::View(d_q2_), b, /*param_grads=*/true, critic_cache_,
-                    d_obs != nullptr ? &d_action : nullptr);
-  if (d_obs != nullptr) {
-    nn::CheckShape("SacLearner d_obs", *d_obs, rows, dims_.obs_dim);
-    for (int64_t r = 0; r < rows; ++r)
-      for (int64_t c = 0; c < dims_.obs_dim; ++c)
-        d_obs->Row(r)[c] = critic_cache_.d_obs_act[0](r, c) + critic_cache_.d_obs_act[1](r, c);
-  }
-  n.critic_adam->Step(n.critic.params());
-  return loss / rows;  // the mean over learners of each learner's loss
+  return loss;
 }
 
-// Actor loss of learner k: mean over its rows of α log π(ã|s) - min Q(s, ã), ã ~ π(s)
-// reparameterised; with a V network also V's loss, mse(V(s), min Q(s, ã) - α log π(ã|s)).
-void SacLearner::ActorAndValueStep(const StackedBatch& batch) {
+double SacLearner::CriticStep(const StackedBatch& batch) {
   SacNetworks& n = *nets_;
-  const int64_t b = batch.batch, rows = batch.rows();
+  const double loss = CriticErrors(batch, batch.rows(), batch.batch);
+  n.critic.params().ZeroGrad();
+  n.critic.Backward(nn::View(d_q1_), nn::View(d_q2_), batch.batch, /*param_grads=*/true,
+                    critic_cache_, nullptr);
+  n.critic_adam->Step(n.critic.params());
+  return loss / batch.rows();  // the mean over learners of each learner's loss
+}
+
+// Actor loss of learner k: mean over its batch_size rows of α log π(ã|s) - min Q(s, ã),
+// ã ~ π(s) reparameterised (eps from `streams`); with a V network also V's loss,
+// mse(V(s), min Q(s, ã) - α log π(ã|s)). Fills d_out_ (the actor's output gradient) and, with
+// a V network, d_v_ for the first `rows` rows (rows_per_task per learner).
+void SacLearner::ActorAndValueErrors(const StackedBatch& batch, int64_t rows,
+                                     int64_t rows_per_task, std::span<Rng> streams) {
+  SacNetworks& n = *nets_;
+  const int64_t b = rows_per_task;
   const nn::ConstMatrixView obs{batch.obs.data(), rows, dims_.obs_dim};
-  ActorForward(obs, b, actor_rng_, true, actor_cache_, head_cache_);
+  ActorForward(obs, b, streams, true, actor_cache_, head_cache_);
   n.critic.Forward(obs, head_.Action(head_cache_, rows), b, nn::Heads::kBoth, critic_cache_);
   const float* q1 = n.critic.Q(critic_cache_, 0, rows).data;
   const float* q2 = n.critic.Q(critic_cache_, 1, rows).data;
   const float* log_pi = head_.LogProb(head_cache_, rows).data;
-  const float inv_b = 1.0f / static_cast<float>(b);
+  const float inv_b = 1.0f / static_cast<float>(config_.batch_size);
   for (int64_t r = 0; r < rows; ++r) {
     const float a = static_cast<float>(alpha(r / b));
     const bool first = q1[r] <= q2[r];  // the gradient of min Q flows through the smaller head
@@ -236,22 +244,31 @@ void SacLearner::ActorAndValueStep(const StackedBatch& batch) {
     value_target_(r, 0) = std::min(q1[r], q2[r]) - a * log_pi[r];
   }
   // critic weights stay untouched: only d(-min Q)/dã flows back
-  nn::MatrixView d_action = nn::View(d_action_);
-  n.critic.Backward(nn::View(d_q1_), nn::View(d_q2_), b, /*param_grads=*/false, critic_cache_,
-                    &d_action);
+  nn::MatrixView d_action = nn::TopRows(d_action_, rows);
+  n.critic.Backward(nn::TopRows(d_q1_, rows), nn::TopRows(d_q2_, rows), b, /*param_grads=*/false,
+                    critic_cache_, &d_action);
   const nn::ConstMatrixView out = n.actor.Output(actor_cache_, rows);
-  const float per_element = 1.0f / static_cast<float>(b * dims_.act_dim);
+  const float per_element = 1.0f / static_cast<float>(config_.batch_size * dims_.act_dim);
   const nn::TanhGaussianRegularizer reg{
       static_cast<float>(options_.policy_mean_reg) * per_element,
       static_cast<float>(options_.policy_log_std_reg) * per_element};
-  head_.Backward(out, d_action, nn::View(d_log_prob_), reg, head_cache_, nn::View(d_out_));
-  n.actor_params.ZeroGrad();
-  n.actor.Backward(obs, nn::View(d_out_), b, actor_cache_, 1.0f, /*param_grads=*/true, nullptr);
-  n.actor_adam->Step(n.actor_params);
+  head_.Backward(out, d_action, nn::TopRows(d_log_prob_, rows), reg, head_cache_,
+                 nn::TopRows(d_out_, rows));
   if (!n.value) return;
   n.value->Forward(obs, b, value_cache_);
   const float* v = n.value->Output(value_cache_, rows).data;
   for (int64_t r = 0; r < rows; ++r) d_v_(r, 0) = 2.0f * inv_b * (v[r] - value_target_(r, 0));
+}
+
+void SacLearner::ActorAndValueStep(const StackedBatch& batch) {
+  SacNetworks& n = *nets_;
+  const int64_t b = batch.batch;
+  const nn::ConstMatrixView obs{batch.obs.data(), batch.rows(), dims_.obs_dim};
+  ActorAndValueErrors(batch, batch.rows(), b, actor_rng_);
+  n.actor_params.ZeroGrad();
+  n.actor.Backward(obs, nn::View(d_out_), b, actor_cache_, 1.0f, /*param_grads=*/true, nullptr);
+  n.actor_adam->Step(n.actor_params);
+  if (!n.value) return;
   n.value_params.ZeroGrad();
   n.value->Backward(obs, nn::View(d_v_), b, value_cache_, 1.0f, /*param_grads=*/true, nullptr);
   n.value_adam->Step(n.value_params);

@@ -113,10 +113,34 @@ class SacLearner : public OffPolicyLearner {
            std::span<Rng> rngs, nn::MatrixView actions) override;
   double Update(const MultiTaskReplay& replay) override;
   // The same update from a batch the caller prepared (batch.num_tasks == num_learners,
-  // batch.batch == batch_size; PEARL: the observations with each task's z appended). d_obs
-  // (rows x obs_dim; null: skip) is OVERWRITTEN with the gradient of the critic loss w.r.t.
-  // the critics' observation input (PEARL trains its encoder with the z columns).
-  double UpdateFromBatch(const StackedBatch& batch, nn::MatrixView* d_obs = nullptr);
+  // batch.batch == batch_size).
+  double UpdateFromBatch(const StackedBatch& batch);
+
+  // ---- the update split into parts (PEARL, also over MPI ranks: rl/algos/pearl.h) ----
+  // One learner (num_learners 1, value_network) whose batch_size rows are parts of part_rows
+  // rows each, of which this process holds some: the first `rows` rows of batch (whole parts,
+  // maybe none). Each network's weight gradient is computed per part, part p's at
+  // parts[p * stride + its offset] in its ParamSet's slab layout, so that the caller can add
+  // the parts of every process over one fixed tree (dist::Communicator::TreeSumAllRanges) and
+  // get the same sums however the parts are split; Apply* then steps with the sums.
+  // Critic part (CriticPartSize floats): the critic gradient. d_obs (rows x obs_dim) is
+  // OVERWRITTEN with the critic loss's gradient w.r.t. the critics' observation input (PEARL
+  // trains its encoder with the z columns).
+  int64_t CriticPartSize() const;
+  void CriticPartGrads(const StackedBatch& batch, int64_t rows, int64_t part_rows, float* parts,
+                       int64_t stride, nn::MatrixView d_obs);
+  // The sum of (Q1 - y)^2 + (Q2 - y)^2 over rows [r0, r0 + n) of the last CriticPartGrads (the
+  // critic loss is the sum over all parts / batch_size).
+  double SquaredErrors(int64_t r0, int64_t n) const;
+  // The critics' Adam step with the summed critic part.
+  void ApplyCriticParts(std::span<const float> summed);
+  // Actor part (ActorPartSize floats): [actor gradient | V gradient | sum of log π + target
+  // entropy (α's loss)]; streams: one per part held, the actor's samples of its rows.
+  int64_t ActorPartSize() const;
+  void ActorPartGrads(const StackedBatch& batch, int64_t rows, int64_t part_rows,
+                      std::span<Rng> streams, float* parts, int64_t stride);
+  // The actor's, V's (and α's) Adam steps with the summed actor part, then V's Polyak step.
+  void ApplyActorParts(std::span<const float> summed);
   void Save(h5::File& f, const std::string& group) const override;
   void Load(const h5::File& f, const std::string& group) override;
   void SavePolicy(const std::string& path, const std::string& family,
@@ -133,9 +157,14 @@ class SacLearner : public OffPolicyLearner {
  private:
   void ActorForward(nn::ConstMatrixView obs, int64_t rows_per_learner, std::span<Rng> streams,
                     bool sample, nn::MlpCache& mlp_cache, nn::TanhGaussianCache& head_cache);
-  double CriticStep(const StackedBatch& batch, nn::MatrixView* d_obs);
+  double CriticErrors(const StackedBatch& batch, int64_t rows, int64_t rows_per_task);
+  double CriticStep(const StackedBatch& batch);
+  void ActorAndValueErrors(const StackedBatch& batch, int64_t rows, int64_t rows_per_task,
+                           std::span<Rng> streams);
   void ActorAndValueStep(const StackedBatch& batch);
   void AlphaStep(const StackedBatch& batch);
+  void PolyakStep();
+  void CheckParts(int64_t rows, int64_t part_rows) const;
 
   SacConfig config_;
   LearnerDims dims_;
@@ -153,6 +182,7 @@ class SacLearner : public OffPolicyLearner {
   nn::TanhGaussianCache head_cache_, next_head_cache_, act_head_cache_;
   nn::TwinCriticCache critic_cache_, target_critic_cache_;
   nn::RowMatrix target_y_;        // (rows x 1) Q target
+  std::vector<double> sq_error_;  // (rows) (Q1 - y)^2 + (Q2 - y)^2
   nn::RowMatrix value_target_;    // (rows x 1) V target (value_network)
   nn::RowMatrix d_q1_, d_q2_, d_v_;  // (rows x 1)
   nn::RowMatrix d_action_;        // (rows x act_dim) d(-min Q)/dã
