@@ -4,6 +4,9 @@
 // curve's x-axis is training env steps, its value the last test episode's return (oyster's
 // metric); DIR/adaptation.csv has every test episode's return against the env steps on the
 // test task, DIR/encoder.h5 the context encoder. Budget and checkpoints count iterations.
+// Under `mpirun -np R` the training tasks split over the ranks (docs/distributed.md, "PEARL");
+// rank 0 writes the run directory.
+#include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -16,6 +19,7 @@
 #include "tool/preset.h"
 #include "tool/run_flags.h"
 #include "tool/run_output.h"
+#include "tool/world.h"
 
 namespace apb::tool {
 namespace {
@@ -30,6 +34,17 @@ struct PearlFlags {
   int threads = 0;
   RunFlags run;
 };
+
+// Over several MPI ranks: no checkpoints, and so no --resume, yet.
+void CheckNoCheckpoints(const CLI::App& cmd, RunFlags* run) {
+  if (!run->resume.empty())
+    throw Error("--resume: apb pearl over several MPI ranks cannot resume yet (run it in one "
+                "process)");
+  if (cmd.count("--checkpoint-every") && run->checkpoint_every > 0)
+    throw Error("--checkpoint-every: apb pearl over several MPI ranks writes no checkpoints yet "
+                "(pass --checkpoint-every 0, or run in one process)");
+  run->checkpoint_every = 0;
+}
 
 // A bare experiment name means its PEARL preset, data/presets/pearl/<name>.toml.
 std::string PearlPresetPath(const std::string& name) {
@@ -68,8 +83,20 @@ void Run(PearlFlags& f, CLI::App* cmd) {
     config.loop.test_params = sim::GetFamily(test).OodParams();
   }
   ValidateFields(config, "apb pearl");
-  rl::PearlLoop loop(config);
-  RunWithOutput(loop, RunOutput::For(RunDirectory(f.out, f.run), "pearl", config), f.run);
+  dist::Communicator& world = World();
+  RunFlags run = f.run;
+  if (world.size() > 1) CheckNoCheckpoints(*cmd, &run);
+  rl::PearlLoop loop(config, &world);
+  if (world.rank() > 0) {  // the other ranks collect their tasks and take part in the sums
+    loop.Run({});
+    return;
+  }
+  const RunOutput out = RunOutput::For(RunDirectory(f.out, run), "pearl", config);
+  if (world.size() > 1)
+    std::printf("# %d MPI ranks, %lld of %zu training tasks on rank 0 (it writes the run "
+                "directory)\n", world.size(), static_cast<long long>(loop.learner().block().size()),
+                config.loop.params.size());
+  RunWithOutput(loop, out, run);
 }
 
 }  // namespace

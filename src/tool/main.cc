@@ -59,9 +59,10 @@ int main(int argc, char** argv) {
   apb::tool::RecordInvocation({argv + 1, argv + argc});
   try {
     const std::string command = argc > 1 ? argv[1] : "";
-    if (apb::tool::World().size() > 1 && command != "meta-train" && command.rfind("-", 0) != 0)
+    const bool multi_rank = command == "meta-train" || command == "pearl";
+    if (apb::tool::World().size() > 1 && !multi_rank && command.rfind("-", 0) != 0)
       throw apb::Error("apb " + command + " runs in one process; of the commands, only " +
-                       "meta-train runs over several MPI ranks (run it without mpirun)");
+                       "meta-train and pearl run over several MPI ranks (run it without mpirun)");
     if (argc >= 4 && std::string(argv[2]) == "--resume") {
       // `apb <command> --resume DIR [--steps N ...]`: the run's own command line, continued
       std::vector<std::string> args =

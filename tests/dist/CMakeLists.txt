@@ -20,3 +20,9 @@ if(APB_WITH_MPI)
                    ${MPIEXEC_EXECUTABLE})
   set_tests_properties(dist_mpi_meta_train_test PROPERTIES TIMEOUT 300)
 endif()
+if(APB_WITH_MPI)
+  add_test(NAME dist_mpi_pearl_test
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi_pearl_test.sh $<TARGET_FILE:apb>
+                   ${MPIEXEC_EXECUTABLE})
+  set_tests_properties(dist_mpi_pearl_test PROPERTIES TIMEOUT 300)
+endif()

@@ -43,6 +43,6 @@ expect_refusal() {
 expect_refusal "9 ranks for 8 learners" "${mpirun[@]}" 9 "$apb" "${args[@]}" --threads 1 --out "$work/r1"
 expect_refusal "write no checkpoints yet" "${mpirun[@]}" 2 "$apb" "${args[@]}" --checkpoint-every 200 \
   --out "$work/r2"
-expect_refusal "only meta-train runs over several MPI ranks" "${mpirun[@]}" 2 "$apb" td3 \
+expect_refusal "only meta-train and pearl run over several MPI ranks" "${mpirun[@]}" 2 "$apb" td3 \
   --family point-reach --steps 100 --out "$work/r3"
 echo "mpi_meta_train_test: passed"

@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# PEARL split over MPI ranks is the one-process run, bit for bit: the curve, adaptation.csv and
+# every dataset of policy.h5, encoder.h5 and curve.h5 equal those of `apb pearl` without
+# mpirun (2 threads), for 2, 3 and 5 ranks at 1 thread on 5 training tasks (3 ranks split them
+# unevenly; with 5 some rank draws no slot of a meta-batch of 4). What a multi-rank PEARL run
+# cannot do is refused by name, on every rank, without hanging.
+#   mpi_pearl_test.sh PATH_TO_APB PATH_TO_MPIEXEC
+set -euo pipefail
+apb="$1"
+mpirun=("$2" --oversubscribe --allow-run-as-root -np)
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+same_h5="$(dirname "$0")/../tool/same_h5_datasets.py"
+cat > "$work/small.toml" <<TOML
+family = "point-reach"
+tasks = 5
+iterations = 3
+initial_steps = 60
+tasks_per_iteration = 3
+prior_steps = 40
+posterior_steps = 20
+extra_posterior_steps = 40
+train_steps = 15
+buffer_size = 2000
+eval_every = 1
+eval_episodes = 2
+[pearl]
+latent = 3
+encoder_hidden = [16, 16]
+policy_hidden = [16, 16]
+meta_batch = 4
+embedding_batch = 16
+exp_episodes = 1
+[sac]
+hidden = [16, 16]
+batch_size = 16
+TOML
+args=(pearl --preset "$work/small.toml" --seed 3)
+
+"$apb" "${args[@]}" --threads 2 --checkpoint-every 0 --out "$work/one" > "$work/one.log" 2>&1 ||
+  { cat "$work/one.log"; fail "the one-process run failed"; }
+for np in 2 3 5; do
+  "${mpirun[@]}" "$np" "$apb" "${args[@]}" --threads 1 --out "$work/np$np" > "$work/np$np.log" 2>&1 ||
+    { cat "$work/np$np.log"; fail "the $np-rank run failed"; }
+  grep -q "# $np MPI ranks" "$work/np$np.log" || fail "the $np-rank run did not run on $np ranks"
+  for f in curve.csv adaptation.csv; do
+    cmp "$work/one/$f" "$work/np$np/$f" || {
+      diff "$work/one/$f" "$work/np$np/$f" | head; fail "$f differs with $np ranks"; }
+  done
+  for f in policy.h5 encoder.h5 curve.h5; do
+    /usr/bin/python3 "$same_h5" "$work/one/$f" "$work/np$np/$f"
+  done
+done
+
+# refusals: they must name the problem and end every rank (timeout in ctest: never hang)
+expect_refusal() {
+  local want="$1"; shift
+  if "$@" > "$work/refusal.log" 2>&1; then fail "accepted: $*"; fi
+  grep -q -- "$want" "$work/refusal.log" || { cat "$work/refusal.log"; fail "no '$want' from: $*"; }
+}
+expect_refusal "6 MPI ranks for 5 training tasks" "${mpirun[@]}" 6 "$apb" "${args[@]}" --threads 1 \
+  --out "$work/r1"
+expect_refusal "writes no checkpoints yet" "${mpirun[@]}" 2 "$apb" "${args[@]}" --checkpoint-every 1 \
+  --out "$work/r2"
+"$apb" "${args[@]}" --iterations 1 --checkpoint-every 1 --out "$work/r3" > /dev/null 2>&1 ||
+  fail "the one-process run to resume failed"
+expect_refusal "cannot resume yet" "${mpirun[@]}" 2 "$apb" pearl --resume "$work/r3" --iterations 2
+echo "mpi_pearl_test: passed"
