@@ -55,7 +55,8 @@ void CheckPartRanges(std::span<const int64_t> starts, int ranks, int rank, size_
     throw Error("tree sum: " + text(starts.size()) + " part-range starts for " + text(ranks) +
                 " ranks (want ranks + 1, from 0), part size " + text(part_size));
   for (int r = 0; r < ranks; ++r)
-    if (starts[r + 1] < starts[r]) throw Error("tree sum: part-range starts fall at rank " + text(r));
+    if (starts[r + 1] < starts[r])
+      throw Error("tree sum: part-range starts fall at rank " + text(r));
   if (starts[ranks] < 1) throw Error("tree sum: no parts");
   const int64_t held = starts[rank + 1] - starts[rank];
   if (static_cast<int64_t>(local_size) != held * part_size)

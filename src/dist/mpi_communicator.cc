@@ -30,7 +30,8 @@ class MpiCommunicator : public Communicator {
       throw Error("tree sum: " + std::to_string(size_) + " ranks for " +
                   std::to_string(n_parts) + " tasks; run at most one rank per task");
     starts_.resize(size_ + 1);
-    for (int r = 0; r <= size_; ++r) starts_[r] = r < size_ ? BlockOfRank(r, size_, n_parts).lo : n_parts;
+    for (int r = 0; r < size_; ++r) starts_[r] = BlockOfRank(r, size_, n_parts).lo;
+    starts_[size_] = n_parts;
     SumAll(local, part_size, out);
   }
 
@@ -123,7 +124,8 @@ class MpiCommunicator : public Communicator {
   // The rank whose parts hold part i: the last r with starts_[r] <= i (ranks holding no part
   // share their start with the next rank).
   int Owner(int64_t i) const {
-    return static_cast<int>(std::upper_bound(starts_.begin(), starts_.end(), i) - starts_.begin()) - 1;
+    const auto after = std::upper_bound(starts_.begin(), starts_.end(), i);
+    return static_cast<int>(after - starts_.begin()) - 1;
   }
 
   // Node [lo, hi) of the tree, computed where this rank takes part; returns whether this rank

@@ -138,8 +138,9 @@ void ContextEncoder::BackwardByTask(ConstMatrixView context, ConstMatrixView d_z
   tbb::parallel_for(int64_t{0}, c.tasks, [&](int64_t k) {
     const std::span<float> grads(parts + k * stride, size);
     std::fill(grads.begin(), grads.end(), 0.0f);
-    mlp_.BackwardRows(values, grads, 0, context, d_out, c.offsets[k], c.offsets[k + 1] - c.offsets[k],
-                      c.mlp, 1.0f, true, nullptr, Exec::kSerial);
+    const int64_t r0 = c.offsets[k], n = c.offsets[k + 1] - r0;
+    mlp_.BackwardRows(values, grads, 0, context, d_out, r0, n, c.mlp, 1.0f, true, nullptr,
+                      Exec::kSerial);
   });
 }
 

@@ -14,7 +14,9 @@
 namespace apb::rl {
 namespace {
 
-enum Stream : uint64_t { kInit = 1, kTask = 2, kContext = 3, kBatch = 4, kZ = 5, kActor = 6, kEval = 7 };
+enum Stream : uint64_t {
+  kInit = 1, kTask = 2, kContext = 3, kBatch = 4, kZ = 5, kActor = 6, kEval = 7
+};
 Rng PearlStream(uint64_t seed, Stream purpose, int index = 0) {
   return Rng(seed, 0x9ea1'0000'0000ULL + (static_cast<uint64_t>(purpose) << 24) + index);
 }

@@ -112,7 +112,7 @@ void SacLearner::ApplyActorParts(std::span<const float> summed) {
   n.value_adam->Step(n.value_params);
   timer.Lap(&timing_.actor);
   if (config_.learn_alpha) {
-    // α's loss -mean log α (log π + target): its gradient w.r.t. log α is -mean(log π + target)
+    // α's loss -mean log α (log π + target): d/d log α = -mean(log π + target)
     n.alpha_params.Grad(n.log_alpha)[0] = -summed[actor_size + value_size] / config_.batch_size;
     n.alpha_adam->Step(n.alpha_params);
   }
