@@ -14,15 +14,12 @@ if(APB_WITH_MPI)
   set_tests_properties(dist_mpi_rank_failure PROPERTIES TIMEOUT 120
     PASS_REGULAR_EXPRESSION "rank 2 of 3: deliberate failure")
 endif()
+# The commands over ranks against one process (tests/dist/mpi_<command>_test.sh)
 if(APB_WITH_MPI)
-  add_test(NAME dist_mpi_meta_train_test
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi_meta_train_test.sh $<TARGET_FILE:apb>
-                   ${MPIEXEC_EXECUTABLE})
-  set_tests_properties(dist_mpi_meta_train_test PROPERTIES TIMEOUT 300)
-endif()
-if(APB_WITH_MPI)
-  add_test(NAME dist_mpi_pearl_test
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi_pearl_test.sh $<TARGET_FILE:apb>
-                   ${MPIEXEC_EXECUTABLE})
-  set_tests_properties(dist_mpi_pearl_test PROPERTIES TIMEOUT 300)
+  foreach(command meta_train pearl)
+    add_test(NAME dist_mpi_${command}_test
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi_${command}_test.sh $<TARGET_FILE:apb>
+                     ${MPIEXEC_EXECUTABLE})
+    set_tests_properties(dist_mpi_${command}_test PROPERTIES TIMEOUT 300)
+  endforeach()
 endif()

@@ -48,15 +48,21 @@ SacConfig SmallSac() {
   return s;
 }
 
+// One learner's batch of uniform(-1, 1) transitions, none terminal.
+StackedBatch RandomBatch(int rows, int obs_dim, uint64_t seed) {
+  StackedBatch batch(1, rows, obs_dim, kAct);
+  Rng rng(seed);
+  for (auto* v : {&batch.obs, &batch.action, &batch.reward, &batch.next_obs})
+    for (float& x : *v) x = static_cast<float>(rng.Uniform(-1, 1));
+  for (float& x : batch.not_terminated) x = 1.0f;
+  return batch;
+}
+
 TEST(PearlTest, SacObservationGradientMatchesFiniteDifferences) {
   SacConfig s = SmallSac();
   s.batch_size = 12;
   const LearnerDims dims{1, kObs + 3, kAct, 7};
-  StackedBatch batch(1, s.batch_size, dims.obs_dim, kAct);
-  Rng rng(3);
-  for (auto* v : {&batch.obs, &batch.action, &batch.reward, &batch.next_obs})
-    for (float& x : *v) x = static_cast<float>(rng.Uniform(-1, 1));
-  for (float& x : batch.not_terminated) x = 1.0f;
+  StackedBatch batch = RandomBatch(s.batch_size, dims.obs_dim, 3);
   nn::RowMatrix d_obs(batch.rows(), dims.obs_dim);
   SacLearner learner(s, dims);
   std::vector<float> parts(3 * learner.CriticPartSize());  // the batch as 3 parts of 4 rows
@@ -74,11 +80,7 @@ TEST(PearlTest, SacCriticPartsSumToTheWholeUpdate) {
   SacConfig s = SmallSac();
   s.batch_size = 12;
   const LearnerDims dims{1, kObs + 3, kAct, 9};
-  StackedBatch batch(1, s.batch_size, dims.obs_dim, kAct);
-  Rng rng(4);
-  for (auto* v : {&batch.obs, &batch.action, &batch.reward, &batch.next_obs})
-    for (float& x : *v) x = static_cast<float>(rng.Uniform(-1, 1));
-  for (float& x : batch.not_terminated) x = 1.0f;
+  StackedBatch batch = RandomBatch(s.batch_size, dims.obs_dim, 4);
   SacLearner whole(s, dims), split(s, dims);
   const double loss = whole.UpdateFromBatch(batch);
   const int64_t size = split.CriticPartSize();
