@@ -248,6 +248,8 @@ TEST(PearlTest, BadConfigurationsAreRefusedByName) {
 // settings: posterior episodes -12.0 and -13.9, against -28.7 and -25.9 for the prior-z episodes
 // on the goal the prior policy misses; passed in 104 s at load 10). It learns late: at 40
 // iterations (8 000 steps) the two goals' posteriors are still nearly equal.
+// Those figures predate the per-slot update and per-task collection streams (issue 21, PEARL
+// over MPI ranks); with them the test passed too (26 s at load 5).
 TEST(PearlTest, DISABLED_InfersTheGoalFromContext) {
   PearlRunConfig config = TwoGoals(1, 0);
   config.loop.iterations = 200;

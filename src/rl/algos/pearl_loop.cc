@@ -1,11 +1,11 @@
 #include "rl/algos/pearl_loop.h"
 
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <optional>
-#include <array>
 
 #include <oneapi/tbb/global_control.h>
 
