@@ -1,6 +1,7 @@
 // Every bundled MAML-family preset (data/presets/maml/*.toml) reads, with no unknown key, for
 // each of its three variants, and gives a budget of whole meta-iterations; the same-size rule
-// (2 x 256 policies) holds outside the repo-default files.
+// (2 x 256 policies) holds outside the repo-default files and the reproduction grid's tiny
+// test-* presets.
 #include <filesystem>
 #include <string>
 
@@ -19,7 +20,8 @@ TEST(MamlPresetTest, EveryBundledPresetValidatesForEveryVariant) {
        std::filesystem::directory_iterator(sim::DataDir() + "/presets/maml")) {
     if (entry.path().extension() != ".toml") continue;
     ++count;
-    const bool repo_default = entry.path().stem().string().ends_with("repo-default");
+    const std::string stem = entry.path().stem().string();
+    const bool same_size_rule = !stem.ends_with("repo-default") && !stem.starts_with("test-");
     for (const std::string variant : {"maml", "anil", "cavia"}) {
       Preset preset = Preset::Load(entry.path().string());
       EXPECT_TRUE(preset.HasSection(variant)) << entry.path() << " " << variant;  // apb maml needs it
@@ -33,7 +35,7 @@ TEST(MamlPresetTest, EveryBundledPresetValidatesForEveryVariant) {
       EXPECT_EQ(c.loop.steps % (2 * c.loop.rollout_steps), 0) << entry.path() << " " << variant;
       EXPECT_GT(c.meta_batch, 0) << entry.path();
       EXPECT_TRUE(c.loop.resample_tasks) << entry.path();
-      if (!repo_default) {
+      if (same_size_rule) {
         EXPECT_EQ(c.learner.hidden, (std::vector<int64_t>{256, 256})) << variant;
       }
     }
