@@ -13,7 +13,7 @@ apb="$1"
 mpirun=("$2" --oversubscribe --allow-run-as-root -np)
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+source "$(dirname "$0")/../shell_lib.sh"
 cat > "$work/small.toml" <<TOML
 [meta_train]
 family = "point-reach"
@@ -58,11 +58,6 @@ for d in on1 on3; do
 done
 
 # refusals: they must name the problem and end every rank (timeout in ctest: never hang)
-expect_refusal() {
-  local want="$1"; shift
-  if "$@" > "$work/refusal.log" 2>&1; then fail "accepted: $*"; fi
-  grep -q -- "$want" "$work/refusal.log" || { cat "$work/refusal.log"; fail "no '$want' from: $*"; }
-}
 expect_refusal "9 ranks for 8 learners" "${mpirun[@]}" 9 "$apb" "${args[@]}" --threads 1 --out "$work/r1"
 expect_refusal "only meta-train and pearl run over several MPI ranks" "${mpirun[@]}" 2 "$apb" td3 \
   --family point-reach --steps 100 --out "$work/r3"

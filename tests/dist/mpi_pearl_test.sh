@@ -10,7 +10,7 @@ apb="$1"
 mpirun=("$2" --oversubscribe --allow-run-as-root -np)
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+source "$(dirname "$0")/../shell_lib.sh"
 same_h5="$(dirname "$0")/../tool/same_h5_datasets.py"
 cat > "$work/small.toml" <<TOML
 family = "point-reach"
@@ -54,11 +54,6 @@ for np in 2 3 5; do
 done
 
 # refusals: they must name the problem and end every rank (timeout in ctest: never hang)
-expect_refusal() {
-  local want="$1"; shift
-  if "$@" > "$work/refusal.log" 2>&1; then fail "accepted: $*"; fi
-  grep -q -- "$want" "$work/refusal.log" || { cat "$work/refusal.log"; fail "no '$want' from: $*"; }
-}
 expect_refusal "6 MPI ranks for 5 training tasks" "${mpirun[@]}" 6 "$apb" "${args[@]}" --threads 1 \
   --out "$work/r1"
 expect_refusal "writes no checkpoints yet" "${mpirun[@]}" 2 "$apb" "${args[@]}" --checkpoint-every 1 \

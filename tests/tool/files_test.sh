@@ -9,14 +9,7 @@ work="$(mktemp -d)"
 full="$work/full"
 cleanup() { mountpoint -q "$full" 2>/dev/null && umount -l "$full"; rm -rf "$work"; }
 trap cleanup EXIT
-fail() { echo "FAIL: $*"; exit 1; }
-# expect_refusal MESSAGE COMMAND...: exit status 1 (not a signal, not a hang) and MESSAGE said
-expect_refusal() {
-  local message="$1" rc=0; shift
-  timeout 120 "$@" > "$work/out.log" 2>&1 || rc=$?
-  [[ $rc == 1 ]] || { cat "$work/out.log"; fail "exit status $rc (expected 1) from: $*"; }
-  grep -qF -- "$message" "$work/out.log" || { cat "$work/out.log"; fail "no '$message' from: $*"; }
-}
+source "$(dirname "$0")/../shell_lib.sh"
 cat > "$work/small.toml" <<'TOML'
 [td3]
 hidden = [32, 32]

@@ -9,7 +9,7 @@ apb="$1"
 variant="${2:-maml}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+source "$(dirname "$0")/../shell_lib.sh"
 cat > "$work/tiny.toml" <<TOML
 [$variant]
 family = "point-reach"
@@ -33,18 +33,6 @@ args=(maml --variant "$variant" --preset "$work/tiny.toml" --checkpoint-every 40
 "$apb" "${args[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1 ||
   { cat "$work/full.log"; fail "the full run failed"; }
 
-start_and_kill() {
-  "$apb" "${args[@]}" --threads 2 --out "$1" > "$1.log" 2>&1 &
-  local pid=$!
-  for _ in $(seq 600); do
-    [[ -f "$1/checkpoint.h5" ]] && break
-    sleep 0.02
-  done
-  kill -KILL "$pid" 2>/dev/null || true
-  wait "$pid" 2>/dev/null || true
-  [[ -f "$1/checkpoint.h5" ]] || fail "no checkpoint was written in $1"
-  [[ ! -f "$1/ood_curve.csv" ]] || fail "the run finished before it could be killed"
-}
 
 same_as_full() {
   grep -q "resumed from" "$1.resumed.log" || fail "resume in $1 did not load the checkpoint"

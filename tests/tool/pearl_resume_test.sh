@@ -6,6 +6,7 @@ set -euo pipefail
 apb="$1"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
+source "$(dirname "$0")/../shell_lib.sh"
 cat > "$work/small.toml" <<'TOML'
 family = "point-reach"
 params = [0.5, 2.5]
@@ -29,20 +30,10 @@ hidden = [32, 32]
 batch_size = 32
 TOML
 args=(pearl --preset "$work/small.toml" --checkpoint-every 2 --seed 3)
-fail() { echo "FAIL: $*"; exit 1; }
 
 "$apb" "${args[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1 ||
   { cat "$work/full.log"; fail "the uninterrupted run failed"; }
-"$apb" "${args[@]}" --threads 2 --out "$work/a" > "$work/a.log" 2>&1 &
-pid=$!
-for _ in $(seq 600); do
-  [[ -f "$work/a/checkpoint.h5" ]] && break
-  sleep 0.05
-done
-kill -KILL "$pid" 2>/dev/null || true
-wait "$pid" 2>/dev/null || true
-[[ -f "$work/a/checkpoint.h5" ]] || fail "no checkpoint was written"
-[[ ! -f "$work/a/adaptation.csv" ]] || fail "the run finished before it could be killed"
+start_and_kill "$work/a"
 "$apb" pearl --resume "$work/a" > "$work/a.resumed.log" 2>&1 ||
   { cat "$work/a.resumed.log"; fail "the resume failed"; }
 grep -q "resumed from" "$work/a.resumed.log" || fail "the resume did not load the checkpoint"

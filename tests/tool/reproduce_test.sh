@@ -12,10 +12,10 @@ apb="$(realpath "$1")"
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
+source "$(dirname "$0")/../shell_lib.sh"
 export APB_BIN="$apb" APB_COMMIT=test APB_NICE=0 APB_DATA="$root/data"
 repro=("$root/scripts/reproduce" --grid test --results "$work/results"
        --backbones "$work/backbones" --work "$work/runs")
-fail() { echo "FAIL: $*"; exit 1; }
 state_of() {  # state_of UNIT: its state column in `status --units`
   "${repro[@]}" status --units | awk -v u="$1" '$1 == u { print $2 }'
 }
@@ -116,11 +116,6 @@ imp=("$root/scripts/reproduce" --grid test --results "$work/imp/results"
 meta=(meta-train --preset test-cheetah-vel --tasks 3 --seed 1)
 (cd "$work" && "$apb" "${meta[@]}" --out outside > outside.log 2>&1)
 head -n 3 "$work/outside.log" > "$work/cut.log"
-expect_refusal() {  # expect_refusal MESSAGE COMMAND...
-  local message="$1"; shift
-  if "$@" > "$work/bad.log" 2>&1; then fail "accepted: $*"; fi
-  grep -qF -- "$message" "$work/bad.log" || { cat "$work/bad.log"; fail "no '$message'"; }
-}
 expect_refusal "no 'final evaluation at step 400' line" "${imp[@]}" import-backbone \
   "$work/outside" --experiment test-cheetah-dir --commit test --log "$work/cut.log"
 "${imp[@]}" import-backbone "$work/outside" --experiment test-cheetah-dir --commit test \

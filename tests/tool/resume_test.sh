@@ -9,6 +9,7 @@ apb="$1"
 cmd="${2:-td3}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
+source "$(dirname "$0")/../shell_lib.sh"
 cat > "$work/small.toml" <<TOML
 [$cmd]
 hidden = [32, 32]
@@ -16,25 +17,10 @@ batch_size = 32
 TOML
 args=($cmd --preset "$work/small.toml" --family point-reach --param 1.0 --seeds 2 --steps 4000
       --start-steps 300 --eval-every 400 --checkpoint-every 400 --seed 3)
-fail() { echo "FAIL: $*"; exit 1; }
 
 "$apb" "${args[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1
 
 # starts the run in $1 and kills it once its first checkpoint exists
-start_and_kill() {
-  "$apb" "${args[@]}" --threads 2 --out "$1" > "$1.log" 2>&1 &
-  local pid=$!
-  for _ in $(seq 600); do
-    [[ -f "$1/checkpoint.h5" ]] && break
-    sleep 0.05
-  done
-  kill -KILL "$pid" 2>/dev/null || true
-  wait "$pid" 2>/dev/null || true
-  [[ -f "$1/checkpoint.h5" ]] || fail "no checkpoint was written in $1"
-  if cmp -s "$work/full/curve.csv" "$1/curve.csv"; then
-    fail "the run finished before it could be killed; nothing was tested"
-  fi
-}
 
 # the resumed run in $1 must end exactly like the uninterrupted one
 same_as_full() {
@@ -72,11 +58,6 @@ grep -qx 4800 "$work/a/command.txt" || fail "command.txt does not record the ext
 echo "resume_test: extended run equals the longer run"
 
 # bad resumes: a directory that is no run, another command's run, another configuration
-expect_refusal() {  # expect_refusal MESSAGE COMMAND...
-  local message="$1"; shift
-  if "$@" > "$work/bad.log" 2>&1; then fail "accepted: $*"; fi
-  grep -qF "$message" "$work/bad.log" || { cat "$work/bad.log"; fail "no '$message' in the error"; }
-}
 expect_refusal "command.txt not found" "$apb" "$cmd" --resume "$work/nothing"
 expect_refusal "made by 'apb $cmd'" "$apb" meta-train --resume "$work/full"
 cp "$work/full/command.txt" "$work/command.before"

@@ -7,6 +7,7 @@ set -euo pipefail
 apb="$1"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
+source "$(dirname "$0")/../shell_lib.sh"
 cat > "$work/small.toml" <<TOML
 [varibad]
 family = "point-reach"
@@ -24,25 +25,10 @@ decode_samples = 5
 hidden = 16
 TOML
 args=(varibad --preset "$work/small.toml" --tasks 3 --checkpoint-every 400 --seed 3)
-fail() { echo "FAIL: $*"; exit 1; }
 
 "$apb" "${args[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1 || {
   cat "$work/full.log"; fail "the uninterrupted run failed"; }
 
-start_and_kill() {
-  "$apb" "${args[@]}" --threads 2 --out "$1" > "$1.log" 2>&1 &
-  local pid=$!
-  for _ in $(seq 600); do
-    [[ -f "$1/checkpoint.h5" ]] && break
-    sleep 0.02
-  done
-  kill -KILL "$pid" 2>/dev/null || true
-  wait "$pid" 2>/dev/null || true
-  [[ -f "$1/checkpoint.h5" ]] || fail "no checkpoint was written in $1"
-  if cmp -s "$work/full/curve.csv" "$1/curve.csv"; then
-    fail "the run finished before it could be killed; nothing was tested"
-  fi
-}
 
 same_as_full() {
   grep -q "resumed from" "$1.resumed.log" || fail "resume in $1 did not load the checkpoint"
