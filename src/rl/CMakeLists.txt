@@ -12,6 +12,7 @@ add_library(apb_rl STATIC
   sim_state_file.cc
   off_policy_loop.cc
   off_policy_loop_checkpoint.cc
+  rank_checkpoint.cc
   on_policy_loop.cc
   offline_loop.cc
   policy_file.cc
@@ -25,6 +26,7 @@ add_library(apb_rl STATIC
   algos/sac_parts.cc
   algos/pearl.cc
   algos/pearl_loop.cc
+  algos/pearl_loop_checkpoint.cc
   algos/vpg.cc
   algos/bc.cc
   algos/ppo.cc

@@ -124,10 +124,15 @@ EvalPoint Evaluator::Run(EvalPolicy& policy, int64_t step) {
   return point;
 }
 
-void Evaluator::Save(h5::File& f, const std::string& group) const {
-  WriteSimState(f, group + "/sim", sim_->SaveState());
+void Evaluator::Save(h5::File& f, const std::string& group, bool envs_are_learners) const {
+  WriteSimState(f, group + "/sim", sim_->SaveState(), envs_are_learners);
   const hsize_t n = action_rng_.size();
-  WriteLearnerRows(f, group + "/action_rng", PackStates(action_rng_), {n, 4});
+  WriteVector(f, group + "/action_rng", PackStates(action_rng_), {n, 4});
+  if (envs_are_learners) {
+    storage::MarkLearnerRows(f, group + "/action_rng");
+  } else {
+    storage::MarkRankZero(f, group + "/action_rng");
+  }
 }
 
 void Evaluator::Load(const h5::File& f, const std::string& group) {

@@ -74,8 +74,9 @@ class Evaluator {
   // Returns of every episode of the last Run: (num_learners x episodes), in episode order.
   const std::vector<double>& episode_returns() const { return episode_returns_; }
 
-  // Checkpoint state: the environments and the action streams.
-  void Save(h5::File& f, const std::string& group) const;
+  // Checkpoint state: the environments and the action streams; envs_are_learners as in
+  // rl/sim_state_file.h (false: an evaluator that only rank 0 runs).
+  void Save(h5::File& f, const std::string& group, bool envs_are_learners = true) const;
   void Load(const h5::File& f, const std::string& group);
 
  private:

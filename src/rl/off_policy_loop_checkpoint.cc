@@ -12,13 +12,12 @@
 // Learner-indexed state is marked (storage/learner_blocks.h): over MPI ranks each rank writes
 // its part into memory and rank 0 merges the parts into the file one process would write;
 // resuming, rank 0 cuts every rank's part out of that file, whatever the ranks that wrote it.
-#include <filesystem>
 #include <sstream>
 
-#include "common/atomic_file.h"
 #include "common/error.h"
 #include "rl/checkpoint_io.h"
 #include "rl/off_policy_loop.h"
+#include "rl/rank_checkpoint.h"
 #include "rl/sim_state_file.h"
 #include "storage/learner_blocks.h"
 
@@ -59,42 +58,13 @@ void CheckHeader(const h5::File& f, const RunDescription& run) {
   }
 }
 
-std::string PartName(const std::string& path, int rank) {
-  return path + " (rank " + std::to_string(rank) + "'s part)";
-}
-
 }  // namespace
 
 void OffPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
-  if (!distributed()) {
-    WriteAtomically(path, [&](const std::string& tmp) {
-      h5::File f = h5::File::Create(tmp);
-      WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
-      WriteState(f);
-      f.Close();
-    });
-    return;
-  }
-  h5::File mine = h5::File::CreateInMemory(PartName(path, comm_->rank()));
-  WriteState(mine);
-  if (comm_->rank() > 0) {
-    comm_->SendBytes(0, mine.Image());
-    return;
-  }
-  const int64_t total = static_cast<int64_t>(config_.params.size());
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
-    WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
-    storage::LearnerBlockMerger merger(&f, total);
-    merger.Add(mine, block_.lo, block_.size());
-    for (int r = 1; r < comm_->size(); ++r) {
-      const std::vector<std::byte> bytes = comm_->ReceiveBytes(r);
-      const dist::Block b = dist::BlockOfRank(r, comm_->size(), total);
-      merger.Add(h5::File::OpenImage(bytes, PartName(path, r)), b.lo, b.size());
-    }
-    merger.Finish();
-    f.Close();
-  });
+  SaveRankCheckpoint(
+      path, comm_, static_cast<int64_t>(config_.params.size()),
+      [&](h5::File& f) { WriteRunHeader(f, std::string(kFormat), kFormatVersion, run); },
+      [&](h5::File& f) { WriteState(f); });
 }
 
 void OffPolicyLoop::WriteState(h5::File& f) const {
@@ -114,33 +84,9 @@ void OffPolicyLoop::WriteState(h5::File& f) const {
 }
 
 void OffPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription& run) {
-  if (!distributed()) {
-    if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
-    const h5::File f = h5::File::OpenReadOnly(path);
-    CheckHeader(f, run);
-    ReadState(f);
-    return;
-  }
-  if (comm_->rank() > 0) {
-    const std::vector<std::byte> bytes = comm_->ReceiveBytes(0);
-    ReadState(h5::File::OpenImage(bytes, PartName(path, comm_->rank())));
-    return;
-  }
-  if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
-  const h5::File f = h5::File::OpenReadOnly(path);
-  CheckHeader(f, run);
-  if (!f.HasAttribute("loop/episodes", "learners"))
-    f.Fail("loop/episodes", "written by an apb that did not mark per-task state; resume it in "
-                            "one process (without mpirun)");
-  const int64_t total = static_cast<int64_t>(config_.params.size());
-  auto part_of = [&](int r) {
-    const dist::Block b = dist::BlockOfRank(r, comm_->size(), total);
-    h5::File part = h5::File::CreateInMemory(PartName(path, r));
-    storage::ExtractLearnerBlock(f, total, b.lo, b.size(), &part);
-    return part.Image();
-  };
-  for (int r = 1; r < comm_->size(); ++r) comm_->SendBytes(r, part_of(r));
-  ReadState(h5::File::OpenImage(part_of(0), PartName(path, 0)));
+  LoadRankCheckpoint(
+      path, comm_, static_cast<int64_t>(config_.params.size()),
+      [&](const h5::File& f) { CheckHeader(f, run); }, [&](const h5::File& f) { ReadState(f); });
 }
 
 void OffPolicyLoop::ReadState(const h5::File& f) {

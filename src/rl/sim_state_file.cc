@@ -4,15 +4,23 @@
 
 namespace apb::rl {
 
-void WriteSimState(h5::File& f, const std::string& g, const sim::BatchSimState& s) {
+void WriteSimState(h5::File& f, const std::string& g, const sim::BatchSimState& s,
+                   bool envs_are_learners) {
   const hsize_t n = s.episode_steps.size();
-  // the environments belong to the learners, learner-major
-  WriteLearnerRows(f, g + "/data", s.data, {n, static_cast<hsize_t>(s.data_bytes)});
-  WriteLearnerRows(f, g + "/rng", s.rng, {n, 4});
-  WriteLearnerRows(f, g + "/episode_steps", s.episode_steps);
-  WriteLearnerRows(f, g + "/episode_sum", s.episode_sum);
-  WriteLearnerRows(f, g + "/obs", s.obs, {n, s.obs.size() / n});
-  WriteLearnerRows(f, g + "/instability_resets", s.instability_resets);
+  WriteVector(f, g + "/data", s.data, {n, static_cast<hsize_t>(s.data_bytes)});
+  WriteVector(f, g + "/rng", s.rng, {n, 4});
+  WriteVector(f, g + "/episode_steps", s.episode_steps);
+  WriteVector(f, g + "/episode_sum", s.episode_sum);
+  WriteVector(f, g + "/obs", s.obs, {n, s.obs.size() / n});
+  WriteVector(f, g + "/instability_resets", s.instability_resets);
+  for (const char* name : {"data", "rng", "episode_steps", "episode_sum", "obs",
+                           "instability_resets"}) {
+    if (envs_are_learners) {
+      storage::MarkLearnerRows(f, g + "/" + name);
+    } else {
+      storage::MarkRankZero(f, g + "/" + name);
+    }
+  }
 }
 
 sim::BatchSimState ReadSimState(const h5::File& f, const std::string& g,

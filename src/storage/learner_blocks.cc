@@ -120,6 +120,15 @@ void MarkRankZero(h5::File& f, const std::string& dataset) {
   f.WriteAttribute(dataset, kMark, std::string("rank0"));
 }
 
+bool HasLearnerMarks(const h5::File& f) {
+  std::vector<std::string> datasets, groups;
+  f.ListObjects(&datasets, &groups);
+  for (const auto* names : {&datasets, &groups})
+    for (const std::string& name : *names)
+      if (f.HasAttribute(name, kMark)) return true;
+  return false;
+}
+
 LearnerBlockMerger::LearnerBlockMerger(h5::File* out, int64_t total) : out_(out), total_(total) {
   APB_CHECK(out_ != nullptr && total_ > 0);
 }

@@ -23,6 +23,8 @@ namespace apb::storage {
 void MarkLearnerRows(h5::File& f, const std::string& dataset);
 void MarkLearnerGroups(h5::File& f, const std::string& group);
 void MarkRankZero(h5::File& f, const std::string& dataset);
+// Whether any dataset or group carries a mark (files of apb before the marks carry none).
+bool HasLearnerMarks(const h5::File& f);
 
 class LearnerBlockMerger {
  public:

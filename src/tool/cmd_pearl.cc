@@ -35,17 +35,6 @@ struct PearlFlags {
   RunFlags run;
 };
 
-// Over several MPI ranks: no checkpoints, and so no --resume, yet.
-void CheckNoCheckpoints(const CLI::App& cmd, RunFlags* run) {
-  if (!run->resume.empty())
-    throw Error("--resume: apb pearl over several MPI ranks cannot resume yet (run it in one "
-                "process)");
-  if (cmd.count("--checkpoint-every") && run->checkpoint_every > 0)
-    throw Error("--checkpoint-every: apb pearl over several MPI ranks writes no checkpoints yet "
-                "(pass --checkpoint-every 0, or run in one process)");
-  run->checkpoint_every = 0;
-}
-
 // A bare experiment name means its PEARL preset, data/presets/pearl/<name>.toml.
 std::string PearlPresetPath(const std::string& name) {
   const bool path = name.find('/') != std::string::npos ||
@@ -84,10 +73,14 @@ void Run(PearlFlags& f, CLI::App* cmd) {
   }
   ValidateFields(config, "apb pearl");
   dist::Communicator& world = World();
-  RunFlags run = f.run;
-  if (world.size() > 1) CheckNoCheckpoints(*cmd, &run);
+  const RunFlags& run = f.run;
   rl::PearlLoop loop(config, &world);
-  if (world.rank() > 0) {  // the other ranks collect their tasks and take part in the sums
+  if (world.rank() > 0) {
+    // the other ranks collect their tasks and take part in the sums, and in the checkpoint's
+    // load and saves that rank 0's RunWithOutput makes (rank 0 reads and writes the file)
+    if (!run.resume.empty()) loop.LoadCheckpoint("", {});
+    if (run.checkpoint_every > 0)
+      loop.set_checkpoint_hook(run.checkpoint_every, [&] { loop.SaveCheckpoint("", {}); });
     loop.Run({});
     return;
   }

@@ -2,8 +2,11 @@
 # PEARL split over MPI ranks is the one-process run, bit for bit: the curve, adaptation.csv and
 # every dataset of policy.h5, encoder.h5 and curve.h5 equal those of `apb pearl` without
 # mpirun (2 threads), for 2, 3 and 5 ranks at 1 thread on 5 training tasks (3 ranks split them
-# unevenly; with 5 some rank draws no slot of a meta-batch of 4). What a multi-rank PEARL run
-# cannot do is refused by name, on every rank, without hanging.
+# unevenly; with 5 some rank draws no slot of a meta-batch of 4); so does the end-of-run
+# checkpoint.h5, which rank 0 merges from the ranks' parts (all but rank 0's collection
+# environments). A checkpoint written by 2 ranks at iteration 2 resumes with 1 process and with
+# 3 ranks to the one-process run's end. More ranks than tasks are refused by name, on every
+# rank, without hanging.
 #   mpi_pearl_test.sh PATH_TO_APB PATH_TO_MPIEXEC
 set -euo pipefail
 apb="$1"
@@ -38,7 +41,11 @@ batch_size = 16
 TOML
 args=(pearl --preset "$work/small.toml" --seed 3)
 
-"$apb" "${args[@]}" --threads 2 --checkpoint-every 0 --out "$work/one" > "$work/one.log" 2>&1 ||
+same() { /usr/bin/python3 "$same_h5" "$@"; }
+# rank 0's collection environments: their state feeds no later data, and differs with R
+collection=(--except loop/sim_params sim/data sim/rng sim/episode_steps sim/episode_sum sim/obs
+            sim/instability_resets)
+"$apb" "${args[@]}" --threads 2 --out "$work/one" > "$work/one.log" 2>&1 ||
   { cat "$work/one.log"; fail "the one-process run failed"; }
 for np in 2 3 5; do
   "${mpirun[@]}" "$np" "$apb" "${args[@]}" --threads 1 --out "$work/np$np" > "$work/np$np.log" 2>&1 ||
@@ -49,16 +56,29 @@ for np in 2 3 5; do
       diff "$work/one/$f" "$work/np$np/$f" | head; fail "$f differs with $np ranks"; }
   done
   for f in policy.h5 encoder.h5 curve.h5; do
-    /usr/bin/python3 "$same_h5" "$work/one/$f" "$work/np$np/$f"
+    same "$work/one/$f" "$work/np$np/$f"
   done
+  same "$work/one/checkpoint.h5" "$work/np$np/checkpoint.h5" "${collection[@]}"
+done
+
+# stop after iteration 2 with 2 ranks; continue to 3 with 1 process, and with 3 ranks
+"${mpirun[@]}" 2 "$apb" "${args[@]}" --threads 1 --iterations 2 --out "$work/half" > "$work/half.log" 2>&1 ||
+  { cat "$work/half.log"; fail "the 2-rank run to iteration 2 failed"; }
+cp -r "$work/half" "$work/on1"
+mv "$work/half" "$work/on3"
+"$apb" pearl --resume "$work/on1" --iterations 3 --threads 2 > "$work/on1.log" 2>&1 ||
+  { cat "$work/on1.log"; fail "one process did not resume the 2-rank checkpoint"; }
+"${mpirun[@]}" 3 "$apb" pearl --resume "$work/on3" --iterations 3 --threads 1 > "$work/on3.log" 2>&1 ||
+  { cat "$work/on3.log"; fail "3 ranks did not resume the 2-rank checkpoint"; }
+for d in on1 on3; do
+  grep -q "resumed from .* at step 2" "$work/$d.log" || fail "$d did not resume at iteration 2"
+  for f in curve.csv adaptation.csv; do
+    cmp "$work/one/$f" "$work/$d/$f" || { diff "$work/one/$f" "$work/$d/$f" | head; fail "$f resumed as $d differs"; }
+  done
+  for f in policy.h5 encoder.h5; do same "$work/one/$f" "$work/$d/$f"; done
 done
 
 # refusals: they must name the problem and end every rank (timeout in ctest: never hang)
 expect_refusal "6 MPI ranks for 5 training tasks" "${mpirun[@]}" 6 "$apb" "${args[@]}" --threads 1 \
   --out "$work/r1"
-expect_refusal "writes no checkpoints yet" "${mpirun[@]}" 2 "$apb" "${args[@]}" --checkpoint-every 1 \
-  --out "$work/r2"
-"$apb" "${args[@]}" --iterations 1 --checkpoint-every 1 --out "$work/r3" > /dev/null 2>&1 ||
-  fail "the one-process run to resume failed"
-expect_refusal "cannot resume yet" "${mpirun[@]}" 2 "$apb" pearl --resume "$work/r3" --iterations 2
 echo "mpi_pearl_test: passed"

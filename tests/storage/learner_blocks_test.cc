@@ -51,10 +51,9 @@ void ExpectSameDatasets(const h5::File& a, const h5::File& b) {
       h5::Shape s;
       EXPECT_EQ(a.ReadAll<float>(name, &s), b.ReadAll<float>(name, &s)) << name;
     }
-    for (const char* attr : {"learners"}) {
-      ASSERT_EQ(a.HasAttribute(name, attr), b.HasAttribute(name, attr)) << name;
-      if (a.HasAttribute(name, attr))
-        EXPECT_EQ(a.ReadStringAttribute(name, attr), b.ReadStringAttribute(name, attr));
+    ASSERT_EQ(a.HasAttribute(name, "learners"), b.HasAttribute(name, "learners")) << name;
+    if (a.HasAttribute(name, "learners")) {
+      EXPECT_EQ(a.ReadStringAttribute(name, "learners"), b.ReadStringAttribute(name, "learners"));
     }
   }
 }
@@ -114,13 +113,11 @@ TEST(LearnerBlocks, MergeRefusesPartsThatDisagreeOnSharedState) {
   WriteWhole(whole);
   h5::File other = h5::File::CreateInMemory("rank 1's part");
   ExtractLearnerBlock(whole, kLearners, 3, 2, &other);
-  std::vector<std::string> datasets, groups;
   h5::File changed = h5::File::CreateInMemory("rank 1's changed part");
-  other.ListObjects(&datasets, &groups);
   // the same part, but with another backbone
-  for (const std::string& name : {"loop/rng", "sim/obs"}) {
+  for (const std::string name : {"loop/rng", "sim/obs"}) {
     h5::Shape s;
-    if (std::string(name) == "loop/rng") {
+    if (name == "loop/rng") {
       changed.Write<int64_t>(name, other.ReadAll<int64_t>(name, &s), s);
     } else {
       changed.Write<float>(name, other.ReadAll<float>(name, &s), s);

@@ -3,7 +3,6 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <optional>
 
@@ -11,8 +10,6 @@
 
 #include "common/atomic_file.h"
 #include "common/error.h"
-#include "rl/checkpoint_io.h"
-#include "rl/sim_state_file.h"
 #include "sim/model.h"
 
 namespace apb::rl {
@@ -26,8 +23,6 @@ constexpr uint64_t kCollectStream = 0x9ea1'c011'0000;
 constexpr uint64_t kSimStream = 0x9ea1'5133'0000;
 constexpr uint64_t kTaskStream = 0x9ea1'7a50;
 constexpr uint64_t kEvalSeedSalt = 0x5eed'9ea1'0000'0001ULL;
-constexpr const char* kFormat = "apb-pearl-checkpoint";
-constexpr int64_t kFormatVersion = 2;  // 2: per-task streams, per-slot update streams
 
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
@@ -277,91 +272,6 @@ void PearlLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
 }
 
 // ---- files ----
-// Checkpoint (format "apb-pearl-checkpoint"; header attributes as every loop's):
-//   loop/{iteration,env_steps,updates,last_loss} (1); loop/{explore,collect,sim}_rng (tasks x 4);
-//   loop/task_rng (4); loop/sim_params (n); loop/curve_*; loop/eval_returns (m x tests*k)
-//   sim/, eval/, replay/, encoder_replay/, learner/ as their components write them.
-
-void PearlLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
-  if (comm_->size() > 1) throw Error("pearl: runs over several MPI ranks write no checkpoints yet");
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
-    WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
-    WriteVector(f, "loop/iteration", std::vector<int64_t>{iteration_});
-    WriteVector(f, "loop/env_steps", std::vector<int64_t>{env_steps_});
-    WriteVector(f, "loop/updates", std::vector<int64_t>{updates_});
-    WriteVector(f, "loop/last_loss", std::vector<double>{last_loss_});
-    const hsize_t tasks = explore_rng_.size();
-    WriteVector(f, "loop/explore_rng", PackStates(explore_rng_), {tasks, 4});
-    WriteVector(f, "loop/collect_rng", PackStates(collect_rng_), {tasks, 4});
-    WriteVector(f, "loop/sim_rng", PackStates(sim_rng_), {tasks, 4});
-    WriteVector(f, "loop/task_rng", PackStates(std::span<const Rng>(&task_rng_, 1)));
-    WriteVector(f, "loop/sim_params", sim_params_);
-    WriteCurve(f, "loop", curve_, test_params_.size());
-    std::vector<double> returns;
-    for (const auto& r : eval_returns_) returns.insert(returns.end(), r.begin(), r.end());
-    WriteVector(f, "loop/eval_returns", returns,
-                {eval_returns_.size(), test_params_.size() * config_.loop.eval_episodes});
-    WriteSimState(f, "sim", sim_->SaveState());
-    evaluator_->Save(f, "eval");
-    rl_->Save(f, "replay");
-    enc_->Save(f, "encoder_replay");
-    learner_->Save(f, "learner");
-    f.Close();
-  });
-}
-
-void PearlLoop::LoadCheckpoint(const std::string& path, const RunDescription& run) {
-  if (comm_->size() > 1) throw Error("pearl: runs over several MPI ranks cannot resume yet");
-  if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
-  const h5::File f = h5::File::OpenReadOnly(path);
-  if (f.ReadStringAttribute("/", "format") != kFormat) f.Fail("/", "not a pearl run checkpoint");
-  if (f.ReadIntAttribute("/", "format_version") != kFormatVersion)
-    f.Fail("/", "format_version differs from this build's " + std::to_string(kFormatVersion));
-  if (f.ReadStringAttribute("/", "identity") != run.identity)
-    f.Fail("/", "written by a different run configuration");
-  const int64_t iteration = ReadVector<int64_t>(f, "loop/iteration", {1})[0];
-  const int64_t env_steps = ReadVector<int64_t>(f, "loop/env_steps", {1})[0];
-  const int64_t updates = ReadVector<int64_t>(f, "loop/updates", {1})[0];
-  if (iteration < 0 || env_steps < 0 || updates < 0)
-    f.Fail("loop/iteration", "negative counters (corrupt data)");
-  if (iteration > config_.loop.iterations)
-    f.Fail("loop/iteration", "the checkpoint is at iteration " + std::to_string(iteration) +
-                                 ", past this run's budget of " +
-                                 std::to_string(config_.loop.iterations));
-  const double last_loss = ReadVector<double>(f, "loop/last_loss", {1})[0];
-  const hsize_t n = sim_params_.size(), tasks = explore_rng_.size(), tests = test_params_.size();
-  const auto explore = ReadVector<uint64_t>(f, "loop/explore_rng", {tasks, 4});
-  const auto collect = ReadVector<uint64_t>(f, "loop/collect_rng", {tasks, 4});
-  const auto sim_rng = ReadVector<uint64_t>(f, "loop/sim_rng", {tasks, 4});
-  const auto task_rng = ReadVector<uint64_t>(f, "loop/task_rng", {4});
-  auto sim_params = ReadVector<double>(f, "loop/sim_params", {n});
-  std::vector<EvalPoint> curve = ReadCurve(f, "loop", tests);
-  const hsize_t per_eval = tests * config_.loop.eval_episodes;
-  const auto returns = ReadVector<double>(f, "loop/eval_returns", {curve.size(), per_eval});
-  const sim::BatchSimState sim_state = ReadSimState(f, "sim", *sim_);
-  learner_->Load(f, "learner");
-  rl_->Load(f, "replay");
-  enc_->Load(f, "encoder_replay");
-  evaluator_->Load(f, "eval");
-  if (sim_params != sim_params_) {  // the tasks' models, before the raw state
-    sim_->SetParams(sim_params);
-    sim_params_ = std::move(sim_params);
-  }
-  sim_->RestoreState(sim_state);
-  UnpackStates(explore, explore_rng_);
-  UnpackStates(collect, collect_rng_);
-  UnpackStates(sim_rng, sim_rng_);
-  UnpackStates(task_rng, std::span<Rng>(&task_rng_, 1));
-  iteration_ = iteration;
-  env_steps_ = local_env_steps_ = env_steps;
-  updates_ = updates;
-  last_loss_ = last_loss;
-  curve_ = std::move(curve);
-  eval_returns_.clear();
-  for (size_t i = 0; i < curve_.size(); ++i)
-    eval_returns_.emplace_back(returns.begin() + i * per_eval, returns.begin() + (i + 1) * per_eval);
-}
 
 void PearlLoop::SavePolicy(const std::string& path) const {
   learner_->SavePolicy(path, config_.loop.family, config_.loop.params);

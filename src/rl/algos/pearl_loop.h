@@ -34,6 +34,10 @@
 #include "sim/batch_sim.h"
 #include "sim/registry.h"
 
+namespace apb::h5 {
+class File;
+}
+
 namespace apb::rl {
 
 struct PearlLoopConfig {
@@ -137,6 +141,9 @@ class PearlLoop : public TrainingRun {
 
  private:
   void Iterate();
+  // The checkpoint's contents below the header (rl/algos/pearl_loop_checkpoint.cc).
+  void WriteState(h5::File& f) const;
+  void ReadState(const h5::File& f);
   // Collects `steps` per task (whole episodes) for `tasks` (this rank's, local indices, at
   // most num_envs) in lockstep, each from its own streams.
   void Collect(const std::vector<int>& tasks, int64_t steps, bool posterior, bool into_encoder);
