@@ -39,5 +39,8 @@ add_library(apb_rl STATIC
   algos/maml.cc
   algos/maml_outer.cc
   algos/maml_adapt.cc
+  # Meta-DT (offline, on per-task datasets)
+  dt_segments.cc
+  algos/meta_dt_world_model.cc
 )
 target_link_libraries(apb_rl PUBLIC apb_common apb_nn apb_sim apb_storage TBB::tbb)
