@@ -42,5 +42,7 @@ add_library(apb_rl STATIC
   # Meta-DT (offline, on per-task datasets)
   dt_segments.cc
   algos/meta_dt_world_model.cc
+  algos/meta_dt.cc
+  loss_curve_loop.cc
 )
 target_link_libraries(apb_rl PUBLIC apb_common apb_nn apb_sim apb_storage TBB::tbb)

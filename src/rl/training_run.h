@@ -53,6 +53,9 @@ class TrainingRun {
   virtual const std::vector<EvalPoint>& curve() const = 0;
   virtual const std::string& family() const = 0;
   virtual const std::vector<double>& params() const = 0;  // one task parameter per learner
+  // What the curve's values are: evaluation returns, or a training loss for learners that
+  // are not evaluated in an environment while they train (rl/loss_curve_loop.h).
+  virtual std::string curve_quantity() const { return "return"; }
 
   // Everything the rest of the run depends on, written to `path` atomically (a crash mid-write
   // keeps the previous file). LoadCheckpoint refuses a checkpoint of another identity or past

@@ -30,7 +30,7 @@ void WriteTextFileAtomically(const std::string& path, const std::string& text) {
 void WriteCurveCsv(const std::string& path, const Curve& curve) {
   CheckShape(curve);
   std::ostringstream s;
-  s << "step,learner,return\n";
+  s << "step,learner," << curve.quantity << "\n";
   s.precision(10);
   for (size_t e = 0; e < curve.steps.size(); ++e)
     for (size_t k = 0; k < NumLearners(curve); ++k)

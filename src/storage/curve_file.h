@@ -15,6 +15,7 @@ struct Curve {
   std::vector<int64_t> steps;                // (E) environment steps per learner
   std::vector<std::vector<double>> returns;  // (E x learners) mean evaluation return
   std::map<std::string, std::string> attributes;  // written as string attributes on "/"
+  std::string quantity = "return";  // the values' name: the CSV's third column
 };
 
 void WriteCurveCsv(const std::string& path, const Curve& curve);

@@ -55,6 +55,11 @@ std::string ProgressDetail(const rl::RunProgress& p) {
 
 void PrintFinalEvaluation(const rl::TrainingRun& run) {
   const rl::EvalPoint& last = run.curve().back();
+  if (run.curve_quantity() != "return") {  // a training loss, not an evaluation
+    std::printf("final %s at step %lld: %.6g\n", run.curve_quantity().c_str(),
+                static_cast<long long>(last.step), last.Mean());
+    return;
+  }
   std::printf("final evaluation at step %lld: mean return %.2f over %zu learner(s):",
               static_cast<long long>(last.step), last.Mean(), last.returns.size());
   for (double r : last.returns) std::printf(" %.2f", r);
@@ -107,6 +112,10 @@ void RunOutput::Write(const rl::TrainingRun& run) const {
                   {"family", run.family()},
                   {"code_version", APB_VERSION},
                   {"machine", MachineLine()}};
+  if (run.curve_quantity() != "return") {
+    c.quantity = run.curve_quantity();
+    c.attributes["quantity"] = c.quantity;
+  }
   storage::WriteCurveCsv(dir_ + "/curve.csv", c);
   storage::WriteCurveHdf5(dir_ + "/curve.h5", c);
   run.SavePolicy(dir_ + "/" + policy_file_);
