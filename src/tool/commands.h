@@ -18,5 +18,6 @@ void RegisterBc(CLI::App& app);       // apb bc
 void RegisterVaribad(CLI::App& app);  // apb varibad
 void RegisterPearl(CLI::App& app);    // apb pearl
 void RegisterMaml(CLI::App& app);     // apb maml
+void RegisterMetaDt(CLI::App& app);   // apb meta-dt
 
 }  // namespace apb::tool

@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
   apb::tool::RegisterVaribad(app);
   apb::tool::RegisterPearl(app);
   apb::tool::RegisterMaml(app);
+  apb::tool::RegisterMetaDt(app);
   apb::tool::RecordInvocation({argv + 1, argv + argc});
   try {
     const std::string command = argc > 1 ? argv[1] : "";

@@ -1,0 +1,177 @@
+// apb meta-dt: Meta-DT's offline stages on a directory of per-task datasets (one `apb collect`
+// HDF5 file per training task, read in file-name order; docs/meta_dt.md), one run per stage:
+//   apb meta-dt world-model --data DIR --preset P --out WM      stage 1 -> WM/world_model.h5
+//   apb meta-dt train --data DIR --world-model WM/world_model.h5 --preset P --out DT
+//                                                               stage 2 -> DT/policy.h5
+// Presets: data/presets/meta_dt/ (`--preset cheetah-vel`), keys of [meta_dt]. Each stage runs
+// on the loss-curve loop (rl/loss_curve_loop.h): a progress line, DIR/config.toml and
+// command.txt, the training-loss curve (curve.csv, curve.h5: the mean minibatch loss of every
+// eval_every updates), the model file at every curve point, checkpoints and --resume as every
+// training command. The test stage (OOD rollouts) is not built yet.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/error.h"
+#include "rl/algos/meta_dt.h"
+#include "rl/loss_curve_loop.h"
+#include "sim/model.h"
+#include "storage/dataset.h"
+#include "tool/commands.h"
+#include "tool/preset.h"
+#include "tool/run_flags.h"
+#include "tool/run_output.h"
+
+namespace apb::tool {
+namespace {
+
+struct MetaDtFlags {
+  std::string preset, data, world_model, out;
+  int64_t updates = 0, eval_every = 0;
+  uint64_t seed = 0;
+  int threads = 0;
+  RunFlags run;
+};
+
+std::string PresetPath(const std::string& name) {
+  const bool path = name.find('/') != std::string::npos ||
+                    (name.size() > 5 && name.ends_with(".toml"));
+  return name.empty() || path ? name : sim::DataDir() + "/presets/meta_dt/" + name + ".toml";
+}
+
+std::string Absolute(const std::string& p) {
+  return p.empty() ? p : std::filesystem::absolute(p).lexically_normal().string();
+}
+
+// The per-task datasets of `dir`: every regular *.h5 file, in name order, of one family.
+std::vector<storage::Dataset> ReadTaskDatasets(const std::string& dir) {
+  if (!std::filesystem::is_directory(dir))
+    throw Error("meta-dt: --data " + dir + " is not a directory");
+  std::vector<std::string> files;
+  for (const auto& entry : std::filesystem::directory_iterator(dir))
+    if (entry.is_regular_file() && entry.path().extension() == ".h5")
+      files.push_back(entry.path().string());
+  std::sort(files.begin(), files.end());
+  if (files.empty())
+    throw Error("meta-dt: --data " + dir + " holds no .h5 dataset (one per training task)");
+  std::vector<storage::Dataset> tasks;
+  for (const std::string& f : files) {
+    tasks.push_back(storage::ReadDataset(f));
+    if (tasks.back().info.task_family != tasks.front().info.task_family)
+      throw Error("meta-dt: " + f + " is of family " + tasks.back().info.task_family + ", " +
+                  files.front() + " of " + tasks.front().info.task_family);
+  }
+  return tasks;
+}
+
+rl::MetaDtRunConfig ResolveConfig(const MetaDtFlags& f, const CLI::App* cmd, bool train) {
+  rl::MetaDtRunConfig c;
+  {
+    Preset preset = Preset::LoadWithOverrides(PresetPath(f.preset), f.run.sets, "meta_dt");
+    ApplyPreset(preset, &c, "meta_dt");
+    preset.CheckAllKeysUsed();
+  }
+  auto given = [&](const char* flag) {  // --world-model is stage 2's alone
+    const CLI::Option* o = cmd->get_option_no_throw(flag);
+    return o != nullptr && o->count() > 0;
+  };
+  if (given("--data")) c.data = f.data;
+  if (given("--world-model")) c.world_model_file = f.world_model;
+  if (given("--updates")) (train ? c.train_updates : c.world_model_updates) = f.updates;
+  if (given("--eval-every")) c.eval_every = f.eval_every;
+  if (given("--seed")) c.seed = f.seed;
+  if (given("--threads")) c.num_threads = f.threads;
+  if (c.data.empty()) throw Error("meta-dt: --data DIR is required");
+  if (train && c.world_model_file.empty())
+    throw Error("meta-dt train: --world-model FILE is required (apb meta-dt world-model)");
+  if (!train) c.world_model_file.clear();  // stage 1 reads none
+  c.data = Absolute(c.data);
+  c.world_model_file = Absolute(c.world_model_file);
+  ValidateFields(c, train ? "apb meta-dt train" : "apb meta-dt world-model");
+  return c;
+}
+
+void Run(const MetaDtFlags& f, const CLI::App* cmd, bool train) {
+  const rl::MetaDtRunConfig c = ResolveConfig(f, cmd, train);
+  const std::string dir = RunDirectory(f.out, f.run);
+  const std::vector<storage::Dataset> tasks = ReadTaskDatasets(c.data);
+  std::vector<const storage::Dataset*> views;
+  std::vector<double> params;
+  for (const storage::Dataset& d : tasks) {
+    views.push_back(&d);
+    params.push_back(d.info.task_param);
+  }
+  const int64_t max_timestep =
+      c.transformer.max_timestep > 0 ? c.transformer.max_timestep : rl::LongestEpisode(views);
+  rl::DtSegmentSampler data(views, rl::SegmentConfig(c.world_model, c.transformer, max_timestep));
+  int64_t updates = c.train_updates;
+  if (!train) {  // the reference counts epochs of minibatches over all tasks' transitions
+    int64_t transitions = 0;
+    for (const storage::Dataset& d : tasks) transitions += d.size();
+    updates = c.world_model_updates > 0
+                  ? c.world_model_updates
+                  : static_cast<int64_t>(std::ceil(c.world_model_epochs * transitions /
+                                                   static_cast<double>(c.world_model.batch)));
+    if (updates < 1) throw Error("meta-dt world-model: world_model_updates or _epochs must be > 0");
+  }
+  const rl::LossCurveConfig loop{.family = tasks.front().info.task_family,
+                                 .params = params,
+                                 .updates = updates,
+                                 .eval_every = c.eval_every,
+                                 .num_threads = c.num_threads};
+  std::unique_ptr<rl::LossLearner> learner;
+  if (!train) {
+    learner = std::make_unique<rl::WorldModelLearner>(c.world_model, data, c.seed);
+  } else {
+    // the frozen world model: every transition's z and every prompt start's error weight
+    nn::ParamSet wm_params;
+    rl::MetaDtWorldModel wm(wm_params, "world_model", c.world_model, data.state_dim(),
+                            data.act_dim(), wm_params.AddGroup("world_model"));
+    wm_params.Allocate();
+    rl::LoadWorldModel(c.world_model_file, wm_params);
+    rl::WorldModelCache cache = wm.MakeCache(1024);
+    rl::AttachContexts(wm, cache, data);
+    learner = std::make_unique<rl::MetaDtLearner>(c.transformer, data, c.seed);
+  }
+  rl::LossCurveLoop run(loop, std::move(learner));
+  const std::string command = train ? "meta-dt train" : "meta-dt world-model";
+  RunWithOutput(run, RunOutput::For(dir, command, c, train ? "policy.h5" : "world_model.h5"),
+                f.run);
+}
+
+void AddStageFlags(CLI::App* cmd, MetaDtFlags* f) {
+  cmd->add_option("--preset", f->preset,
+                  "experiment (data/presets/meta_dt: cheetah-vel, cheetah-dir, ant-dir, ant-goal, "
+                  "hopper-rand-params, walker-rand-params) or TOML file; keys of [meta_dt]");
+  cmd->add_option("--set", f->run.sets, "preset override key=value (below [meta_dt])");
+  cmd->add_option("--data", f->data, "directory of per-task datasets (apb collect), one per task");
+  cmd->add_option("--updates", f->updates, "this stage's updates (default: the preset's)");
+  cmd->add_option("--eval-every", f->eval_every, "updates per loss-curve point");
+  cmd->add_option("--seed", f->seed, "seed of init and minibatches");
+  cmd->add_option("--threads", f->threads, "worker threads (0: all cores)");
+  AddOutputFlags(cmd, &f->run);
+  cmd->add_option("--out", f->out, "output directory (required unless --resume)");
+}
+
+}  // namespace
+
+void RegisterMetaDt(CLI::App& app) {
+  CLI::App* top = app.add_subcommand("meta-dt", "Meta-DT offline stages: world-model, train");
+  top->require_subcommand(1);
+  auto wm = std::make_shared<MetaDtFlags>();
+  CLI::App* stage1 = top->add_subcommand("world-model", "stage 1: the context encoder + decoder");
+  AddStageFlags(stage1, wm.get());
+  stage1->callback([wm, stage1] { Run(*wm, stage1, false); });
+  auto dt = std::make_shared<MetaDtFlags>();
+  CLI::App* stage2 =
+      top->add_subcommand("train", "stage 2: the decision transformer on the frozen world model");
+  AddStageFlags(stage2, dt.get());
+  stage2->add_option("--world-model", dt->world_model,
+                     "stage 1's world_model.h5 (apb meta-dt world-model --out DIR)");
+  stage2->callback([dt, stage2] { Run(*dt, stage2, true); });
+}
+
+}  // namespace apb::tool

@@ -1,0 +1,88 @@
+#!/usr/bin/env bash
+# apb meta-dt on two point-reach datasets made by `apb collect`: both stages run, and each,
+# killed with SIGKILL after a checkpoint and continued with --resume, ends with exactly the
+# loss curve and model file of the same stage never stopped (at 2 threads, and resumed at 1).
+#   meta_dt_resume_test.sh PATH_TO_APB
+set -euo pipefail
+apb="$1"
+here="$(cd "$(dirname "$0")" && pwd)"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+
+# the datasets: one policy, two tasks (goals), 6 episodes of 30 steps each
+cat > "$work/td3.toml" <<'TOML'
+[td3]
+hidden = [16, 16]
+batch_size = 16
+TOML
+"$apb" td3 --preset "$work/td3.toml" --family point-reach --param 1.0 --steps 200 \
+  --start-steps 100 --eval-every 200 --eval-episodes 1 --seed 3 --out "$work/td3" \
+  > "$work/td3.log" 2>&1 || { cat "$work/td3.log"; fail "td3"; }
+mkdir "$work/data"
+for p in 0.5 2.5; do
+  "$apb" collect --policy "$work/td3/policy.h5" --param "$p" --transitions 180 --horizon 30 \
+    --envs 2 --seed 4 --out "$work/data/task-$p.h5" > /dev/null ||
+    fail "collect of task $p"
+done
+
+preset=(--preset test-point-reach --data "$work/data" --checkpoint-every 200)
+
+# run_stage STAGE DIR [flags...]: the uninterrupted run
+run_stage() {
+  local stage="$1" dir="$2"; shift 2
+  "$apb" meta-dt "$stage" "${preset[@]}" "$@" --threads 2 --out "$dir" > "$dir.log" 2>&1 || {
+    cat "$dir.log"; fail "meta-dt $stage in $dir failed"; }
+  grep -q "final loss" "$dir.log" || { cat "$dir.log"; fail "no final loss from $stage"; }
+  head -1 "$dir/curve.csv" | grep -qx "step,learner,loss" || fail "$dir/curve.csv is not a loss curve"
+}
+
+start_and_kill() {  # start_and_kill STAGE DIR FULL_DIR [flags...]
+  local stage="$1" dir="$2" full="$3"; shift 3
+  "$apb" meta-dt "$stage" "${preset[@]}" "$@" --threads 2 --out "$dir" > "$dir.log" 2>&1 &
+  local pid=$!
+  for _ in $(seq 1000); do
+    [[ -f "$dir/checkpoint.h5" ]] && break
+    sleep 0.01
+  done
+  kill -KILL "$pid" 2>/dev/null || true
+  wait "$pid" 2>/dev/null || true
+  [[ -f "$dir/checkpoint.h5" ]] || { cat "$dir.log"; fail "no checkpoint was written in $dir"; }
+  if cmp -s "$full/curve.csv" "$dir/curve.csv" 2>/dev/null; then
+    fail "the run finished before it could be killed; nothing was tested"
+  fi
+}
+
+same_as() {  # same_as FULL DIR MODEL_FILE
+  grep -q "resumed from" "$2.resumed.log" || fail "resume in $2 did not load the checkpoint"
+  cmp "$1/curve.csv" "$2/curve.csv" || {
+    diff "$1/curve.csv" "$2/curve.csv" | head; fail "curves differ in $2"; }
+  cmp "$1/$3" "$2/$3" > /dev/null ||
+    /usr/bin/python3 "$here/same_h5_datasets.py" "$1/$3" "$2/$3"
+}
+
+# stage 1
+# the preset's 4000 updates
+run_stage world-model "$work/wm"
+start_and_kill world-model "$work/wm-a" "$work/wm"
+"$apb" meta-dt --resume "$work/wm-a" --threads 1 > "$work/wm-a.resumed.log" 2>&1 || {
+  cat "$work/wm-a.resumed.log"; fail "resume of stage 1 failed"; }
+same_as "$work/wm" "$work/wm-a" world_model.h5
+
+# stage 2 on stage 1's world model; the prompt starts at update 20 (warm_train)
+dt_budget=(--world-model "$work/wm/world_model.h5")  # 1500 updates
+run_stage train "$work/dt" "${dt_budget[@]}"
+start_and_kill train "$work/dt-a" "$work/dt" "${dt_budget[@]}"
+"$apb" meta-dt --resume "$work/dt-a" > "$work/dt-a.resumed.log" 2>&1 || {
+  cat "$work/dt-a.resumed.log"; fail "resume of stage 2 failed"; }
+same_as "$work/dt" "$work/dt-a" policy.h5
+start_and_kill train "$work/dt-b" "$work/dt" "${dt_budget[@]}"
+"$apb" meta-dt --resume "$work/dt-b" --threads 1 > "$work/dt-b.resumed.log" 2>&1 || {
+  cat "$work/dt-b.resumed.log"; fail "resume of stage 2 at 1 thread failed"; }
+same_as "$work/dt" "$work/dt-b" policy.h5
+
+# a missing world model is refused, naming the flag
+if "$apb" meta-dt train --preset test-point-reach --data "$work/data" --out "$work/x" \
+    > "$work/x.log" 2>&1; then fail "train without --world-model ran"; fi
+grep -q -- "--world-model" "$work/x.log" || { cat "$work/x.log"; fail "no --world-model in the error"; }
+echo "meta_dt_resume_test: passed"
