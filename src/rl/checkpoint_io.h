@@ -3,10 +3,12 @@
 // checkpoint shares: its header attributes and its evaluation curve.
 #pragma once
 
+#include <filesystem>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "common/error.h"
 #include "rl/training_run.h"
 #include "storage/hdf5.h"
 #include "storage/learner_blocks.h"
@@ -48,6 +50,34 @@ inline void WriteRunHeader(h5::File& f, const std::string& format, int64_t forma
   f.WriteAttribute("/", "run", run.description);
   f.WriteAttribute("/", "identity", run.identity);
   f.WriteAttribute("/", "code_version", std::string(APB_VERSION));
+}
+
+// Opens `path`, a loop's checkpoint, after checking its header: apb::Error if the file is
+// missing, of another format (the message then says `not_this`, e.g. "not an offline run
+// checkpoint"), of another format version, or written by another run configuration.
+inline h5::File OpenRunCheckpoint(const std::string& path, const std::string& format,
+                                  int64_t format_version, const RunDescription& run,
+                                  const std::string& not_this) {
+  if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
+  h5::File f = h5::File::OpenReadOnly(path);
+  if (f.ReadStringAttribute("/", "format") != format) f.Fail("/", not_this);
+  if (f.ReadIntAttribute("/", "format_version") != format_version)
+    f.Fail("/", "format_version differs from this build's " + std::to_string(format_version));
+  if (f.ReadStringAttribute("/", "identity") != run.identity)
+    f.Fail("/", "written by a different run configuration");
+  return f;
+}
+
+// An offline loop's loop/updates and loop/losses (one per update), the count in [0, budget].
+inline int64_t ReadUpdates(const h5::File& f, int64_t budget, std::vector<double>* losses) {
+  const int64_t updates = ReadVector<int64_t>(f, "loop/updates", {1})[0];
+  if (updates < 0) f.Fail("loop/updates", "negative (corrupt data)");
+  if (updates > budget) {
+    f.Fail("loop/updates", "the checkpoint is at update " + std::to_string(updates) +
+                               ", past this run's budget of " + std::to_string(budget));
+  }
+  *losses = ReadVector<double>(f, "loop/losses", {static_cast<hsize_t>(updates)});
+  return updates;
 }
 
 // An evaluation curve as GROUP/curve_steps (m) and GROUP/curve_returns (m x learners).

@@ -2,7 +2,6 @@
 
 #include <chrono>
 #include <cstdio>
-#include <filesystem>
 #include <optional>
 
 #include <oneapi/tbb/global_control.h>
@@ -107,21 +106,10 @@ void LossCurveLoop::SaveCheckpoint(const std::string& path, const RunDescription
 }
 
 void LossCurveLoop::LoadCheckpoint(const std::string& path, const RunDescription& run) {
-  if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
-  const h5::File f = h5::File::OpenReadOnly(path);
-  if (f.ReadStringAttribute("/", "format") != kFormat)
-    f.Fail("/", "not a checkpoint of a loss-curve run (apb meta-dt)");
-  if (f.ReadIntAttribute("/", "format_version") != kFormatVersion)
-    f.Fail("/", "format_version differs from this build's " + std::to_string(kFormatVersion));
-  if (f.ReadStringAttribute("/", "identity") != run.identity)
-    f.Fail("/", "written by a different run configuration");
-  const int64_t updates = ReadVector<int64_t>(f, "loop/updates", {1})[0];
-  if (updates < 0) f.Fail("loop/updates", "negative (corrupt data)");
-  if (updates > config_.updates) {
-    f.Fail("loop/updates", "the checkpoint is at update " + std::to_string(updates) +
-                               ", past this run's budget of " + std::to_string(config_.updates));
-  }
-  auto losses = ReadVector<double>(f, "loop/losses", {static_cast<hsize_t>(updates)});
+  const h5::File f = OpenRunCheckpoint(path, kFormat, kFormatVersion, run,
+                                       "not a checkpoint of a loss-curve run (apb meta-dt)");
+  std::vector<double> losses;
+  const int64_t updates = ReadUpdates(f, config_.updates, &losses);
   std::vector<EvalPoint> curve = ReadCurve(f, "loop", 1);
   learner_->Load(f, "learner");
   updates_ = updates;

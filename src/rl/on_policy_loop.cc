@@ -2,7 +2,6 @@
 
 #include <chrono>
 #include <cstdio>
-#include <filesystem>
 #include <optional>
 
 #include <oneapi/tbb/global_control.h>
@@ -212,14 +211,8 @@ void OnPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription&
 }
 
 void OnPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription& run) {
-  if (!std::filesystem::exists(path)) throw Error("checkpoint: " + path + " not found");
-  const h5::File f = h5::File::OpenReadOnly(path);
-  if (f.ReadStringAttribute("/", "format") != kFormat)
-    f.Fail("/", "not an on-policy run checkpoint");
-  if (f.ReadIntAttribute("/", "format_version") != kFormatVersion)
-    f.Fail("/", "format_version differs from this build's " + std::to_string(kFormatVersion));
-  if (f.ReadStringAttribute("/", "identity") != run.identity)
-    f.Fail("/", "written by a different run configuration");
+  const h5::File f =
+      OpenRunCheckpoint(path, kFormat, kFormatVersion, run, "not an on-policy run checkpoint");
   const hsize_t k = task_params_.size(), n = action_rng_.size();
   const int64_t step = ReadVector<int64_t>(f, "loop/step", {1})[0];
   const int64_t iterations = ReadVector<int64_t>(f, "loop/iterations", {1})[0];
