@@ -98,21 +98,31 @@ int64_t DtSegmentSampler::EpisodeOf(int task, int64_t row) const {
 
 void DtSegmentSampler::Windows(int task, std::span<const int64_t> rows,
                                ContextWindows* out) const {
-  const storage::Dataset& d = *tasks_.at(task).data;
   const int64_t h = config_.context_horizon, n = static_cast<int64_t>(rows.size());
   out->states.setZero(h * n, state_dim_);
   out->actions.setZero(h * n, act_dim_);
   out->rewards.setZero(h * n, 1);
-  for (int64_t i = 0; i < n; ++i) {
-    const int64_t row = rows[i];
-    const int64_t first = std::max(row - h, EpisodeBegin(task, EpisodeOf(task, row)));
-    // transition row - h + j at window step j; the earlier steps stay zero
-    for (int64_t src = first; src < row; ++src) {
-      const int64_t dst = (h - (row - src)) * n + i;
-      std::copy_n(&d.observations[src * state_dim_], state_dim_, out->states.row(dst).data());
-      std::copy_n(&d.actions[src * act_dim_], act_dim_, out->actions.row(dst).data());
-      out->rewards(dst, 0) = d.rewards[src];
-    }
+  for (int64_t i = 0; i < n; ++i) FillWindow(task, rows[i], i, n, out);
+}
+
+void DtSegmentSampler::FillWindow(int task, int64_t row, int64_t i, int64_t n,
+                                  ContextWindows* out) const {
+  const storage::Dataset& d = *tasks_.at(task).data;
+  const int64_t h = config_.context_horizon;
+  APB_CHECK(i < n && out->states.rows() == h * n && out->actions.rows() == h * n &&
+            out->rewards.rows() == h * n);
+  const int64_t first = std::max(row - h, EpisodeBegin(task, EpisodeOf(task, row)));
+  // transition row - h + j at window step j; the steps before the episode are zero
+  for (int64_t j = 0; j < h - (row - first); ++j) {
+    out->states.row(j * n + i).setZero();
+    out->actions.row(j * n + i).setZero();
+    out->rewards(j * n + i, 0) = 0;
+  }
+  for (int64_t src = first; src < row; ++src) {
+    const int64_t dst = (h - (row - src)) * n + i;
+    std::copy_n(&d.observations[src * state_dim_], state_dim_, out->states.row(dst).data());
+    std::copy_n(&d.actions[src * act_dim_], act_dim_, out->actions.row(dst).data());
+    out->rewards(dst, 0) = d.rewards[src];
   }
 }
 
@@ -123,6 +133,12 @@ void DtSegmentSampler::SetContexts(int task, nn::RowMatrix z) {
                 std::to_string(t.data->size()) + " x " + std::to_string(config_.context_dim) +
                 ")");
   t.z = std::move(z);
+}
+
+bool DtSegmentSampler::HasContexts() const {
+  for (const Task& t : tasks_)
+    if (t.z.rows() == 0) return false;
+  return true;
 }
 
 void DtSegmentSampler::SetPromptErrors(int task, std::span<const float> errors) {

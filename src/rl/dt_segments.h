@@ -82,9 +82,13 @@ class DtSegmentSampler {
 
   // The windows of `rows` of `task` into *out (resized).
   void Windows(int task, std::span<const int64_t> rows, ContextWindows* out) const;
+  // The window of `row` of `task` as window i of the n that *out (sized h*n rows) holds.
+  void FillWindow(int task, int64_t row, int64_t i, int64_t n, ContextWindows* out) const;
 
   // z of every transition of `task` (N x context_dim), copied into segments' contexts.
   void SetContexts(int task, nn::RowMatrix z);
+  // Whether every task has its contexts.
+  bool HasContexts() const;
   // The world model's prediction error of every transition of `task` (N): prompt weights.
   void SetPromptErrors(int task, std::span<const float> errors);
 

@@ -150,5 +150,17 @@ TEST(MetaDt, WorldModelLearnerUpdatesAreReproducible) {
   EXPECT_EQ(losses[0], losses[1]);
 }
 
+TEST(MetaDt, TheTransformerRefusesDataWithoutZ) {
+  const storage::Dataset plus = Task(1, 2, 10, 1);
+  const MetaDtTransformerConfig dt = TinyTransformer();
+  DtSegmentSampler bare({&plus}, SegmentConfig(TinyWorldModel(), dt, 10));
+  try {
+    MetaDtLearner learner(dt, bare, 1);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no z"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace apb::rl

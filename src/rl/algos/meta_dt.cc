@@ -126,6 +126,8 @@ MetaDtLearner::MetaDtLearner(const MetaDtTransformerConfig& config, const DtSegm
       group_(params_.AddGroup("decision_transformer")),
       model_(params_, "dt", MakeTransformerConfig(config, data), group_),
       rng_(seed, kTransformerStream) {
+  if (!data.HasContexts())
+    throw Error("meta-dt: the datasets have no z yet (AttachContexts with the world model)");
   params_.Allocate();
   model_.Init(rng_);
   adam_ = std::make_unique<nn::Adam>(

@@ -215,21 +215,15 @@ void SampleWorldModelBatch(const DtSegmentSampler& data, int64_t batch, bool dec
   for (int k = 0; k < data.num_tasks(); ++k) total += data.dataset(k).size();
   ResizeBatch(data, batch, decode_state, out);
   const int64_t h = data.config().context_horizon;
-  out->windows.states.setZero(h * batch, data.state_dim());
-  out->windows.actions.setZero(h * batch, data.act_dim());
-  out->windows.rewards.setZero(h * batch, 1);
-  ContextWindows one;
+  out->windows.states.resize(h * batch, data.state_dim());  // FillWindow writes every row
+  out->windows.actions.resize(h * batch, data.act_dim());
+  out->windows.rewards.resize(h * batch, 1);
   for (int64_t i = 0; i < batch; ++i) {
     int64_t r = static_cast<int64_t>(rng.Below(total));
     int task = 0;
     while (r >= data.dataset(task).size()) r -= data.dataset(task++).size();
     CopyTransition(data.dataset(task), r, i, decode_state, out);
-    data.Windows(task, std::span<const int64_t>(&r, 1), &one);
-    for (int64_t j = 0; j < h; ++j) {
-      out->windows.states.row(j * batch + i) = one.states.row(j);
-      out->windows.actions.row(j * batch + i) = one.actions.row(j);
-      out->windows.rewards(j * batch + i, 0) = one.rewards(j, 0);
-    }
+    data.FillWindow(task, r, i, batch, &out->windows);
   }
 }
 
