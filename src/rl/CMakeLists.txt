@@ -43,6 +43,7 @@ add_library(apb_rl STATIC
   dt_segments.cc
   algos/meta_dt_world_model.cc
   algos/meta_dt.cc
+  algos/meta_dt_rollout.cc
   loss_curve_loop.cc
 )
 target_link_libraries(apb_rl PUBLIC apb_common apb_nn apb_sim apb_storage TBB::tbb)

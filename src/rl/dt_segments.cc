@@ -86,6 +86,17 @@ DtSegmentSampler::DtSegmentSampler(std::vector<const storage::Dataset*> tasks,
   }
 }
 
+void DtSegmentSampler::SetStateNormalization(std::span<const float> mean,
+                                             std::span<const float> std) {
+  if (static_cast<int64_t>(mean.size()) != state_dim_ ||
+      static_cast<int64_t>(std.size()) != state_dim_)
+    throw Error("meta-dt: state mean/std of " + std::to_string(mean.size()) + "/" +
+                std::to_string(std.size()) + " values for states of " +
+                std::to_string(state_dim_));
+  mean_.assign(mean.begin(), mean.end());
+  std_.assign(std.begin(), std.end());
+}
+
 int64_t DtSegmentSampler::num_episodes(int task) const {
   return static_cast<int64_t>(tasks_.at(task).bounds.size()) - 1;
 }

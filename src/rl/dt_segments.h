@@ -77,6 +77,8 @@ class DtSegmentSampler {
   // [min, max] undiscounted episode return of a task's dataset (the reference's return_scale).
   double ReturnMin(int task) const { return tasks_[task].return_min; }
   double ReturnMax(int task) const { return tasks_[task].return_max; }
+  // Replaces the states' normalisation (the test stage's own episodes use stage 2's).
+  void SetStateNormalization(std::span<const float> mean, std::span<const float> std);
   std::span<const float> state_mean() const { return mean_; }
   std::span<const float> state_std() const { return std_; }
 
