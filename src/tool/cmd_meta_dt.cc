@@ -7,18 +7,27 @@
 // on the loss-curve loop (rl/loss_curve_loop.h): a progress line, DIR/config.toml and
 // command.txt, the training-loss curve (curve.csv, curve.h5: the mean minibatch loss of every
 // eval_every updates), the model file at every curve point, checkpoints and --resume as every
-// training command. The test stage (OOD rollouts) is not built yet.
+// training command. The test stage, on one task (seconds; no checkpoint):
+//   apb meta-dt test --preset P --policy DT/policy.h5 --world-model WM/world_model.h5
+//                    --family F --param P --out DIR      -> DIR/ood_curve.csv, ood_episodes.h5
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include <oneapi/tbb/global_control.h>
+
 #include "common/error.h"
 #include "rl/algos/meta_dt.h"
+#include "rl/algos/meta_dt_rollout.h"
 #include "rl/loss_curve_loop.h"
+#include "sim/batch_sim.h"
 #include "sim/model.h"
+#include "storage/curve_file.h"
 #include "storage/dataset.h"
 #include "tool/commands.h"
 #include "tool/preset.h"
@@ -142,6 +151,58 @@ void Run(const MetaDtFlags& f, const CLI::App* cmd, bool train) {
                 f.run);
 }
 
+struct TestFlags {
+  std::string preset, policy, world_model, family, out;
+  std::vector<std::string> sets;
+  double param = 0.0;
+  int episodes = 5, horizon = 0, threads = 0;
+  uint64_t seed = 0;
+};
+
+// The test stage on one (OOD) task: DIR/ood_curve.csv (episode, return) and DIR/ood_episodes.h5
+// (the episodes, in the dataset layout). Seconds of work: no checkpoint, no resume.
+void RunTest(const TestFlags& f) {
+  if (f.out.empty()) throw Error("meta-dt test: --out DIR is required");
+  if (f.family.empty()) throw Error("meta-dt test: --family F is required (with --param P)");
+  rl::MetaDtRunConfig c;
+  {
+    Preset preset = Preset::LoadWithOverrides(PresetPath(f.preset), f.sets, "meta_dt");
+    ApplyPreset(preset, &c, "meta_dt");
+    preset.CheckAllKeysUsed();
+  }
+  std::optional<tbb::global_control> thread_limit;
+  if (f.threads > 0) thread_limit.emplace(tbb::global_control::max_allowed_parallelism, f.threads);
+  sim::BatchSim sim({.family = f.family, .params = {f.param}, .seed = f.seed,
+                     .num_threads = f.threads});
+  rl::LoadedMetaDt dt =
+      rl::LoadMetaDtPolicy(f.policy, c.transformer, c.world_model.context_dim, sim.act_dim());
+  nn::ParamSet wm_params;
+  rl::MetaDtWorldModel wm(wm_params, "world_model", c.world_model, sim.obs_dim(), sim.act_dim(),
+                          wm_params.AddGroup("world_model"));
+  wm_params.Allocate();
+  rl::LoadWorldModel(f.world_model, wm_params);
+  // the OOD task has no dataset: the target is the training datasets' best return
+  const rl::MetaDtTestConfig config{.episodes = f.episodes,
+                                    .horizon = f.horizon,
+                                    .target_return = dt.MaxReturn(),
+                                    .return_scale = dt.divisor,
+                                    .max_timestep = dt.max_timestep,
+                                    .seed = f.seed};
+  const rl::MetaDtTestResult r =
+      rl::RunMetaDtTest(*dt.model, wm, dt.state_mean, dt.state_std, config, sim);
+  std::filesystem::create_directories(f.out);
+  std::string csv = "episode,prompted,return\n";
+  for (size_t e = 0; e < r.returns.size(); ++e)
+    csv += std::to_string(e) + "," + (e > 0 && c.transformer.prompt_length > 0 ? "1" : "0") +
+           "," + config_fields::Format(r.returns[e]) + "\n";
+  storage::WriteTextFileAtomically(f.out + "/ood_curve.csv", csv);
+  storage::WriteDataset(f.out + "/ood_episodes.h5", r.history);
+  std::printf("meta-dt test on %s %g, target return %.2f:", f.family.c_str(), f.param,
+              config.target_return);
+  for (double ret : r.returns) std::printf(" %.2f", ret);
+  std::printf("\n");
+}
+
 void AddStageFlags(CLI::App* cmd, MetaDtFlags* f) {
   cmd->add_option("--preset", f->preset,
                   "experiment (data/presets/meta_dt: cheetah-vel, cheetah-dir, ant-dir, ant-goal, "
@@ -172,6 +233,21 @@ void RegisterMetaDt(CLI::App& app) {
   stage2->add_option("--world-model", dt->world_model,
                      "stage 1's world_model.h5 (apb meta-dt world-model --out DIR)");
   stage2->callback([dt, stage2] { Run(*dt, stage2, true); });
+  auto test = std::make_shared<TestFlags>();
+  CLI::App* stage3 = top->add_subcommand(
+      "test", "the test stage on one task: zero-shot, then prompted from its own episodes");
+  stage3->add_option("--preset", test->preset, "the preset both stages ran with");
+  stage3->add_option("--set", test->sets, "preset override key=value (below [meta_dt])");
+  stage3->add_option("--policy", test->policy, "stage 2's policy.h5")->required();
+  stage3->add_option("--world-model", test->world_model, "stage 1's world_model.h5")->required();
+  stage3->add_option("--family", test->family, "task family")->required();
+  stage3->add_option("--param", test->param, "task parameter (the OOD task)");
+  stage3->add_option("--episodes", test->episodes, "successive episodes (default 5)");
+  stage3->add_option("--horizon", test->horizon, "steps per episode (0: the family's)");
+  stage3->add_option("--seed", test->seed, "environment and prompt seed");
+  stage3->add_option("--threads", test->threads, "worker threads (0: all cores)");
+  stage3->add_option("--out", test->out, "output directory")->required();
+  stage3->callback([test] { RunTest(*test); });
 }
 
 }  // namespace apb::tool

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # apb meta-dt on two point-reach datasets made by `apb collect`: both stages run, and each,
 # killed with SIGKILL after a checkpoint and continued with --resume, ends with exactly the
-# loss curve and model file of the same stage never stopped (at 2 threads, and resumed at 1).
+# loss curve and model file of the same stage never stopped (at 2 threads, and resumed at 1);
+# the test stage then runs on an unseen goal with the same bits on 1 and 2 threads.
 #   meta_dt_resume_test.sh PATH_TO_APB
 set -euo pipefail
 apb="$1"
@@ -80,6 +81,17 @@ start_and_kill train "$work/dt-b" "$work/dt" "${dt_budget[@]}"
 "$apb" meta-dt --resume "$work/dt-b" --threads 1 > "$work/dt-b.resumed.log" 2>&1 || {
   cat "$work/dt-b.resumed.log"; fail "resume of stage 2 at 1 thread failed"; }
 same_as "$work/dt" "$work/dt-b" policy.h5
+
+# the test stage on an unseen goal: zero-shot then 3 prompted episodes, the same on 1 and 2 threads
+test_args=(meta-dt test --preset test-point-reach --policy "$work/dt/policy.h5"
+           --world-model "$work/wm/world_model.h5" --family point-reach --param 1.5
+           --episodes 4 --horizon 30 --seed 2)
+"$apb" "${test_args[@]}" --threads 2 --out "$work/ood2" > "$work/ood2.log" 2>&1 || {
+  cat "$work/ood2.log"; fail "meta-dt test failed"; }
+"$apb" "${test_args[@]}" --threads 1 --out "$work/ood1" > /dev/null 2>&1 || fail "meta-dt test at 1 thread"
+[[ $(wc -l < "$work/ood2/ood_curve.csv") == 5 ]] ||
+  fail "ood_curve.csv does not hold 4 episodes"
+cmp "$work/ood1/ood_curve.csv" "$work/ood2/ood_curve.csv" || fail "the test stage differs on 1 and 2 threads"
 
 # a missing world model is refused, naming the flag
 if "$apb" meta-dt train --preset test-point-reach --data "$work/data" --out "$work/x" \

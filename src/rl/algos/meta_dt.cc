@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <limits>
 
 #include "common/atomic_file.h"
 #include "common/error.h"
@@ -193,6 +194,53 @@ void MetaDtLearner::SaveModel(const std::string& path) const {
     f.WriteAttribute("/", "max_timestep", data_.config().max_timestep);
     f.Close();
   });
+}
+
+double LoadedMetaDt::MaxReturn() const {
+  double best = -std::numeric_limits<double>::infinity();
+  for (size_t i = 1; i < return_scale.size(); i += 2) best = std::max(best, return_scale[i]);
+  return best;
+}
+
+LoadedMetaDt LoadMetaDtPolicy(const std::string& path, const MetaDtTransformerConfig& dt,
+                              int64_t context_dim, int64_t act_dim) {
+  if (!std::filesystem::exists(path))
+    throw Error("meta-dt: --policy " + path + " not found (apb meta-dt train writes it)");
+  LoadedMetaDt out;
+  nn::DecisionTransformerConfig c;
+  {
+    const h5::File f = h5::File::OpenReadOnly(path);
+    h5::Shape shape;
+    out.state_mean = f.ReadAll<float>("state_mean", &shape);
+    out.state_std = f.ReadAll<float>("state_std", &shape);
+    if (out.state_std.size() != out.state_mean.size())
+      f.Fail("state_std", "its length differs from state_mean's");
+    out.return_scale = f.ReadAll<double>("return_scale", &shape);
+    if (shape.size() != 2 || shape[1] != 2 || shape[0] < 1)
+      f.Fail("return_scale", "not (tasks x 2)");
+    out.divisor = h5::ReadDoubleAttribute(f, "/", "return_scale");
+    out.max_timestep = f.ReadIntAttribute("/", "max_timestep");
+    c.horizon = f.ReadIntAttribute("/", "horizon");
+    c.prompt_length = f.ReadIntAttribute("/", "prompt_length");
+    if (c.horizon != dt.horizon || c.prompt_length != dt.prompt_length)
+      f.Fail("/", "horizon/prompt_length differ from the preset's");
+  }
+  c.state_dim = static_cast<int64_t>(out.state_mean.size());
+  c.act_dim = act_dim;
+  c.context_dim = context_dim;
+  c.max_timestep = out.max_timestep;
+  c.transformer = {.dim = dt.dim,
+                   .num_layers = static_cast<int>(dt.layers),
+                   .mlp_dim = dt.mlp_dim,
+                   .dropout = static_cast<float>(dt.dropout)};
+  c.Validate();
+  out.params = std::make_unique<nn::ParamSet>();
+  out.model = std::make_unique<nn::DecisionTransformer>(*out.params, "dt", c,
+                                                        out.params->AddGroup("decision_transformer"));
+  out.params->Allocate();
+  const storage::CheckpointEntry entries[] = {{"decision_transformer", out.params.get(), nullptr}};
+  storage::LoadCheckpoint(path, entries);
+  return out;
 }
 
 }  // namespace apb::rl

@@ -164,4 +164,19 @@ class MetaDtLearner final : public LossLearner {
   double seconds_ = 0;
 };
 
+// A stage-2 policy.h5 read back for the test stage: the transformer (built from `dt`'s
+// settings, the file's horizon, prompt length and timestep table, z of context_dim and actions
+// of act_dim; a different shape fails naming the file and tensor) and what it was trained with.
+struct LoadedMetaDt {
+  std::unique_ptr<nn::ParamSet> params;
+  std::unique_ptr<nn::DecisionTransformer> model;
+  std::vector<float> state_mean, state_std;  // (state_dim)
+  std::vector<double> return_scale;          // (tasks x 2) every training task's [min, max]
+  double divisor = 500;                      // returns-to-go were divided by it
+  int64_t max_timestep = 0;
+  double MaxReturn() const;                  // over the training tasks
+};
+LoadedMetaDt LoadMetaDtPolicy(const std::string& path, const MetaDtTransformerConfig& dt,
+                              int64_t context_dim, int64_t act_dim);
+
 }  // namespace apb::rl
