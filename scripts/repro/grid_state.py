@@ -9,7 +9,7 @@ from . import backbones, rates, runner, store
 from .machine import cpu_model, gemm_kernel, sha256
 
 BASELINES = ("the Figure 5 baselines are not units of the grid yet (apb maml, apb pearl and "
-             "apb varibad exist; Meta-DT does not)")
+             "apb varibad exist, and apb meta-dt without its stage-0 data)")
 
 
 class Hashes:

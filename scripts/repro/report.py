@@ -257,8 +257,9 @@ def build(results, experiments, settings, figures_dir):
           *fig4_section(datas, figures_dir, seeds), "",
           "### Figure 5: meta-RL baselines", "",
           "Not in the grid yet: MAML/ANIL/CAVIA (`apb maml`), PEARL (`apb pearl`) and VariBAD "
-          "(`apb varibad`) are built and tested but have no results units; Meta-DT is not built "
-          "beyond its transformer (apb.md §10). `scripts/reproduce status` lists their slots.", "",
+          "(`apb varibad`) are built and tested but have no results units; Meta-DT (`apb meta-dt`, "
+          "`docs/meta_dt.md`) has its stages built but no datasets of the reference's kind and no "
+          "units (apb.md §10). `scripts/reproduce status` lists their slots.", "",
           "### Figure 6: behaviour cloning", "",
           "Per seed the mean return of its evaluation episodes at H_eval; mean over seeds with "
           "a Student-t 95% interval, the difference with the bootstrap interval as above.", "",
