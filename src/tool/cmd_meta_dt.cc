@@ -140,7 +140,7 @@ void Run(const MetaDtFlags& f, const CLI::App* cmd, bool train) {
     rl::MetaDtWorldModel wm(wm_params, "world_model", c.world_model, data.state_dim(),
                             data.act_dim(), wm_params.AddGroup("world_model"));
     wm_params.Allocate();
-    rl::LoadWorldModel(c.world_model_file, wm_params);
+    rl::LoadWorldModel(c.world_model_file, c.world_model, wm_params);
     rl::WorldModelCache cache = wm.MakeCache(1024);
     rl::AttachContexts(wm, cache, data);
     learner = std::make_unique<rl::MetaDtLearner>(c.transformer, data, c.seed);
@@ -180,7 +180,7 @@ void RunTest(const TestFlags& f) {
   rl::MetaDtWorldModel wm(wm_params, "world_model", c.world_model, sim.obs_dim(), sim.act_dim(),
                           wm_params.AddGroup("world_model"));
   wm_params.Allocate();
-  rl::LoadWorldModel(f.world_model, wm_params);
+  rl::LoadWorldModel(f.world_model, c.world_model, wm_params);
   // the OOD task has no dataset: the target is the training datasets' best return
   const rl::MetaDtTestConfig config{.episodes = f.episodes,
                                     .horizon = f.horizon,

@@ -48,14 +48,15 @@ int64_t LongestEpisode(const std::vector<const storage::Dataset*>& tasks) {
 }
 
 nn::DecisionTransformerConfig MakeTransformerConfig(const MetaDtTransformerConfig& dt,
-                                                const DtSegmentSampler& data) {
+                                                    int64_t state_dim, int64_t act_dim,
+                                                    int64_t context_dim, int64_t max_timestep) {
   nn::DecisionTransformerConfig c;
-  c.state_dim = data.state_dim();
-  c.act_dim = data.act_dim();
-  c.context_dim = data.config().context_dim;
+  c.state_dim = state_dim;
+  c.act_dim = act_dim;
+  c.context_dim = context_dim;
   c.horizon = dt.horizon;
   c.prompt_length = dt.prompt_length;
-  c.max_timestep = data.config().max_timestep;
+  c.max_timestep = max_timestep;
   c.transformer = {.dim = dt.dim,
                    .num_layers = static_cast<int>(dt.layers),
                    .mlp_dim = dt.mlp_dim,
@@ -108,12 +109,26 @@ void WorldModelLearner::Load(const h5::File& f, const std::string& g) {
 void WorldModelLearner::SaveModel(const std::string& path) const {
   nn::ParamSet& params = const_cast<nn::ParamSet&>(params_);  // only read
   const storage::CheckpointEntry entries[] = {{"world_model", &params, nullptr}};
-  storage::SaveCheckpoint(path, entries);
+  WriteAtomically(path, [&](const std::string& tmp) {
+    h5::File f = h5::File::Create(tmp);
+    storage::WriteCheckpointHeader(f);
+    storage::WriteCheckpointEntries(f, entries);
+    // what the tensors' shapes do not tell: the window the encoder was trained on
+    f.WriteAttribute("/", "context_horizon", config_.context_horizon);
+    f.Close();
+  });
 }
 
-void LoadWorldModel(const std::string& path, nn::ParamSet& params) {
+void LoadWorldModel(const std::string& path, const MetaDtWorldModelConfig& config,
+                    nn::ParamSet& params) {
   if (!std::filesystem::exists(path))
     throw Error("meta-dt: --world-model " + path + " not found (apb meta-dt world-model writes it)");
+  {
+    const h5::File f = h5::File::OpenReadOnly(path);
+    if (f.ReadIntAttribute("/", "context_horizon") != config.context_horizon)
+      f.Fail("/", "context_horizon differs from the preset's " +
+                      std::to_string(config.context_horizon));
+  }
   const storage::CheckpointEntry entries[] = {{"world_model", &params, nullptr}};
   storage::LoadCheckpoint(path, entries);
 }
@@ -125,7 +140,10 @@ MetaDtLearner::MetaDtLearner(const MetaDtTransformerConfig& config, const DtSegm
     : config_(config),
       data_(data),
       group_(params_.AddGroup("decision_transformer")),
-      model_(params_, "dt", MakeTransformerConfig(config, data), group_),
+      model_(params_, "dt",
+             MakeTransformerConfig(config, data.state_dim(), data.act_dim(),
+                                   data.config().context_dim, data.config().max_timestep),
+             group_),
       rng_(seed, kTransformerStream) {
   if (!data.HasContexts())
     throw Error("meta-dt: the datasets have no z yet (AttachContexts with the world model)");
@@ -207,7 +225,6 @@ LoadedMetaDt LoadMetaDtPolicy(const std::string& path, const MetaDtTransformerCo
   if (!std::filesystem::exists(path))
     throw Error("meta-dt: --policy " + path + " not found (apb meta-dt train writes it)");
   LoadedMetaDt out;
-  nn::DecisionTransformerConfig c;
   {
     const h5::File f = h5::File::OpenReadOnly(path);
     h5::Shape shape;
@@ -220,20 +237,13 @@ LoadedMetaDt LoadMetaDtPolicy(const std::string& path, const MetaDtTransformerCo
       f.Fail("return_scale", "not (tasks x 2)");
     out.divisor = h5::ReadDoubleAttribute(f, "/", "return_scale");
     out.max_timestep = f.ReadIntAttribute("/", "max_timestep");
-    c.horizon = f.ReadIntAttribute("/", "horizon");
-    c.prompt_length = f.ReadIntAttribute("/", "prompt_length");
-    if (c.horizon != dt.horizon || c.prompt_length != dt.prompt_length)
+    if (f.ReadIntAttribute("/", "horizon") != dt.horizon ||
+        f.ReadIntAttribute("/", "prompt_length") != dt.prompt_length)
       f.Fail("/", "horizon/prompt_length differ from the preset's");
   }
-  c.state_dim = static_cast<int64_t>(out.state_mean.size());
-  c.act_dim = act_dim;
-  c.context_dim = context_dim;
-  c.max_timestep = out.max_timestep;
-  c.transformer = {.dim = dt.dim,
-                   .num_layers = static_cast<int>(dt.layers),
-                   .mlp_dim = dt.mlp_dim,
-                   .dropout = static_cast<float>(dt.dropout)};
-  c.Validate();
+  const nn::DecisionTransformerConfig c =
+      MakeTransformerConfig(dt, static_cast<int64_t>(out.state_mean.size()), act_dim, context_dim,
+                            out.max_timestep);
   out.params = std::make_unique<nn::ParamSet>();
   out.model = std::make_unique<nn::DecisionTransformer>(*out.params, "dt", c,
                                                         out.params->AddGroup("decision_transformer"));

@@ -100,8 +100,10 @@ DtSegmentConfig SegmentConfig(const MetaDtWorldModelConfig& wm, const MetaDtTran
                               int64_t max_timestep);
 // The longest episode over the datasets.
 int64_t LongestEpisode(const std::vector<const storage::Dataset*>& tasks);
+// The transformer of stage 2's settings for states, actions and z of these widths.
 nn::DecisionTransformerConfig MakeTransformerConfig(const MetaDtTransformerConfig& dt,
-                                                const DtSegmentSampler& data);
+                                                    int64_t state_dim, int64_t act_dim,
+                                                    int64_t context_dim, int64_t max_timestep);
 
 // Stage 1.
 class WorldModelLearner final : public LossLearner {
@@ -112,7 +114,8 @@ class WorldModelLearner final : public LossLearner {
   double Update() override;
   void Save(h5::File& f, const std::string& group) const override;
   void Load(const h5::File& f, const std::string& group) override;
-  // DIR/world_model.h5: the model's tensors (storage/param_checkpoint.h, entry "world_model").
+  // DIR/world_model.h5: the model's tensors (storage/param_checkpoint.h, entry "world_model")
+  // and the attribute context_horizon.
   void SaveModel(const std::string& path) const override;
   double LearningSeconds() const override { return seconds_; }
 
@@ -128,9 +131,10 @@ class WorldModelLearner final : public LossLearner {
   double seconds_ = 0;
 };
 
-// Loads a world_model.h5 of stage 1 into `params` (built for the same settings; a different
-// shape fails naming the file and tensor).
-void LoadWorldModel(const std::string& path, nn::ParamSet& params);
+// Loads a world_model.h5 of stage 1 into `params` (built for `config`; another shape or
+// context_horizon fails naming the file and what differs).
+void LoadWorldModel(const std::string& path, const MetaDtWorldModelConfig& config,
+                    nn::ParamSet& params);
 
 // Stage 2. `data` has its contexts and prompt errors attached (AttachContexts) and must
 // outlive the learner.
