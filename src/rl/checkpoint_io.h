@@ -68,7 +68,13 @@ inline h5::File OpenRunCheckpoint(const std::string& path, const std::string& fo
   return f;
 }
 
-// An offline loop's loop/updates and loop/losses (one per update), the count in [0, budget].
+// An offline loop's update count and the loss of every update: loop/updates (1), loop/losses.
+inline void WriteUpdates(h5::File& f, int64_t updates, const std::vector<double>& losses) {
+  WriteVector(f, "loop/updates", std::vector<int64_t>{updates});
+  WriteVector(f, "loop/losses", losses);
+}
+
+// Their inverse, the count in [0, budget].
 inline int64_t ReadUpdates(const h5::File& f, int64_t budget, std::vector<double>* losses) {
   const int64_t updates = ReadVector<int64_t>(f, "loop/updates", {1})[0];
   if (updates < 0) f.Fail("loop/updates", "negative (corrupt data)");

@@ -97,8 +97,7 @@ void LossCurveLoop::SaveCheckpoint(const std::string& path, const RunDescription
   WriteAtomically(path, [&](const std::string& tmp) {
     h5::File f = h5::File::Create(tmp);
     WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
-    WriteVector(f, "loop/updates", std::vector<int64_t>{updates_});
-    WriteVector(f, "loop/losses", losses_);
+    WriteUpdates(f, updates_, losses_);
     WriteCurve(f, "loop", curve_, 1);
     learner_->Save(f, "learner");
     f.Close();

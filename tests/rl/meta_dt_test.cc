@@ -7,30 +7,14 @@
 #include <vector>
 
 #include "../nn/test_util.h"
+#include "meta_dt_data.h"
 
 namespace apb::rl {
 namespace {
 
-// `episodes` episodes of `length` steps, reward sign * a[0], random observations and actions.
+// Two-dimensional states and actions, actions in [-0.9, 0.9].
 storage::Dataset Task(float sign, int episodes, int length, uint64_t seed) {
-  storage::Dataset d;
-  d.info.task_family = "point-reach";
-  d.info.task_param = sign;
-  d.info.obs_dim = 2;
-  d.info.act_dim = 2;
-  Rng rng(seed);
-  for (int e = 0; e < episodes; ++e) {
-    d.episode_starts.push_back(d.size());
-    for (int t = 0; t < length; ++t) {
-      for (int j = 0; j < 2; ++j) d.observations.push_back(float(rng.Uniform(-1, 1)));
-      for (int j = 0; j < 2; ++j) d.next_observations.push_back(float(rng.Uniform(-1, 1)));
-      for (int j = 0; j < 2; ++j) d.actions.push_back(float(rng.Uniform(-0.9, 0.9)));
-      d.rewards.push_back(sign * d.actions[d.actions.size() - 2]);
-      d.terminals.push_back(0);
-      d.timeouts.push_back(t + 1 == length);
-    }
-  }
-  return d;
+  return testing::SignTask(sign, episodes, length, 2, 2, seed, 0.9);
 }
 
 MetaDtWorldModelConfig TinyWorldModel() {

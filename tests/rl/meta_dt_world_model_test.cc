@@ -6,33 +6,12 @@
 #include <vector>
 
 #include "../nn/test_util.h"
+#include "meta_dt_data.h"
 
 namespace apb::rl {
 namespace {
 
-// `episodes` episodes of `length` steps of a task whose reward is sign * a[0] (the sign is the
-// task: only the context tells the decoder which), observations and actions random.
-storage::Dataset SignTask(float sign, int episodes, int length, int64_t ds, int64_t da,
-                          uint64_t seed) {
-  storage::Dataset d;
-  d.info.task_family = "point-reach";
-  d.info.task_param = sign;
-  d.info.obs_dim = ds;
-  d.info.act_dim = da;
-  Rng rng(seed);
-  for (int e = 0; e < episodes; ++e) {
-    d.episode_starts.push_back(d.size());
-    for (int t = 0; t < length; ++t) {
-      for (int64_t j = 0; j < ds; ++j) d.observations.push_back(float(rng.Uniform(-1, 1)));
-      for (int64_t j = 0; j < ds; ++j) d.next_observations.push_back(float(rng.Uniform(-1, 1)));
-      for (int64_t j = 0; j < da; ++j) d.actions.push_back(float(rng.Uniform(-1, 1)));
-      d.rewards.push_back(sign * d.actions[d.actions.size() - da]);
-      d.terminals.push_back(0);
-      d.timeouts.push_back(t + 1 == length);
-    }
-  }
-  return d;
-}
+using testing::SignTask;
 
 struct Model {
   nn::ParamSet params;

@@ -70,7 +70,7 @@ start_and_kill world-model "$work/wm-a" "$work/wm"
   cat "$work/wm-a.resumed.log"; fail "resume of stage 1 failed"; }
 same_as "$work/wm" "$work/wm-a" world_model.h5
 
-# stage 2 on stage 1's world model; the prompt starts at update 20 (warm_train)
+# stage 2 on stage 1's world model; the prompt is used after update 20 (warm_train)
 dt_budget=(--world-model "$work/wm/world_model.h5")  # 1500 updates
 run_stage train "$work/dt" "${dt_budget[@]}"
 start_and_kill train "$work/dt-a" "$work/dt" "${dt_budget[@]}"

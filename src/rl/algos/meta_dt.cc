@@ -162,7 +162,7 @@ MetaDtLearner::MetaDtLearner(const MetaDtTransformerConfig& config, const DtSegm
 double MetaDtLearner::Update() {
   const auto t0 = Clock::now();
   data_.SampleSegments(config_.batch, rng_, &segments_);
-  const bool prompted = config_.prompt_length > 0 && adam_->step(group_) >= config_.warm_train;
+  const bool prompted = config_.prompt_length > 0 && adam_->step(group_) > config_.warm_train;
   if (prompted) data_.SamplePrompts(segments_, rng_, &prompts_);
   const nn::DtSegment seg = segments_.View(), prompt = prompts_.View();
   const nn::DtStepStats s = nn::DtTrainStep(model_, params_, group_, seg,

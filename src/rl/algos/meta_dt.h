@@ -5,8 +5,8 @@
 //  - MetaDtLearner: the frozen world model gives every transition its z (and every prompt
 //    start its error weight), then the decision transformer (nn/decision_transformer.h) is
 //    trained on K-step segments with nn::DtTrainStep (AdamW, linear warm-up, clip 0.25); the
-//    k-step prompt of the segment's task is prepended from update warm_train on (the
-//    reference's warm_train: no prompt before).
+//    k-step prompt of the segment's task is prepended after update warm_train (0-based)
+//    (the reference's global_step > warm_train: updates 0..warm_train run without).
 // What the test stage needs besides the weights travels in the model file: the state mean and
 // std, and every training task's return scale [min, max].
 #pragma once
@@ -43,7 +43,7 @@ struct MetaDtTransformerConfig {
   double weight_decay = 1e-4;
   int64_t warmup_steps = 10000;
   double grad_clip = 0.25;
-  int64_t warm_train = 20000;  // updates before the prompt is used
+  int64_t warm_train = 20000;  // the prompt is used from update warm_train + 1 on (0-based)
   double return_scale = 500.0;
   int64_t max_timestep = 0;    // timestep table size; 0: the datasets' longest episode
 };
