@@ -46,8 +46,13 @@ void RecordMachine(const std::string& dir, bool resumed, int64_t step) {
   storage::WriteTextFileAtomically(path, text.str());
 }
 
-std::string ProgressDetail(const rl::RunProgress& p) {
+std::string ProgressDetail(const rl::RunProgress& p, const std::string& quantity) {
   char detail[160];
+  if (quantity != "return") {  // no environment: the rate and the training loss
+    std::snprintf(detail, sizeof detail, "%.0f updates/s  %s %.4g", p.updates_per_s,
+                  quantity.c_str(), p.last_loss);
+    return detail;
+  }
   std::snprintf(detail, sizeof detail, "%.0f env-steps/s  %.0f updates/s  eval %.1f",
                 p.env_steps_per_s, p.updates_per_s, p.last_eval ? p.last_eval->Mean() : 0.0);
   return detail;
@@ -150,7 +155,7 @@ void RunWithOutput(rl::TrainingRun& run, const RunOutput& out, const RunFlags& f
   ProgressLine progress;
   run.Run(
       [&](const rl::RunProgress& p) {
-        progress.Update(p.step, p.total, p.seconds, p.steps_per_s, ProgressDetail(p));
+        progress.Update(p.step, p.total, p.seconds, p.steps_per_s, ProgressDetail(p, run.curve_quantity()));
       },
       [&](const rl::EvalPoint&) { out.Write(run); }, 1.0);
   progress.Finish();
