@@ -28,7 +28,8 @@ BASELINES = {  # name -> (label, apb command, preset file suffix)
     "pearl": ("PEARL", "pearl", "-reduced"),
 }
 NOT_IN_GRID = ("VariBAD (`apb varibad`) evaluates on its training tasks only, no OOD test yet; "
-               "Meta-DT is not built beyond its transformer")
+               "Meta-DT (`apb meta-dt`, docs/meta_dt.md) has its stages but not the reference's "
+               "stage-0 data (per-task SAC)")
 EPISODE_STEPS = 200  # every family's horizon (apb.md §6)
 
 

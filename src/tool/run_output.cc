@@ -46,8 +46,13 @@ void RecordMachine(const std::string& dir, bool resumed, int64_t step) {
   storage::WriteTextFileAtomically(path, text.str());
 }
 
-std::string ProgressDetail(const rl::RunProgress& p) {
+std::string ProgressDetail(const rl::RunProgress& p, const std::string& quantity) {
   char detail[160];
+  if (quantity != "return") {  // no environment: the rate and the training loss
+    std::snprintf(detail, sizeof detail, "%.0f updates/s  %s %.4g", p.updates_per_s,
+                  quantity.c_str(), p.last_loss);
+    return detail;
+  }
   std::snprintf(detail, sizeof detail, "%.0f env-steps/s  %.0f updates/s  eval %.1f",
                 p.env_steps_per_s, p.updates_per_s, p.last_eval ? p.last_eval->Mean() : 0.0);
   return detail;
@@ -55,6 +60,11 @@ std::string ProgressDetail(const rl::RunProgress& p) {
 
 void PrintFinalEvaluation(const rl::TrainingRun& run) {
   const rl::EvalPoint& last = run.curve().back();
+  if (run.curve_quantity() != "return") {  // a training loss, not an evaluation
+    std::printf("final %s at step %lld: %.6g\n", run.curve_quantity().c_str(),
+                static_cast<long long>(last.step), last.Mean());
+    return;
+  }
   std::printf("final evaluation at step %lld: mean return %.2f over %zu learner(s):",
               static_cast<long long>(last.step), last.Mean(), last.returns.size());
   for (double r : last.returns) std::printf(" %.2f", r);
@@ -107,6 +117,10 @@ void RunOutput::Write(const rl::TrainingRun& run) const {
                   {"family", run.family()},
                   {"code_version", APB_VERSION},
                   {"machine", MachineLine()}};
+  if (run.curve_quantity() != "return") {
+    c.quantity = run.curve_quantity();
+    c.attributes["quantity"] = c.quantity;
+  }
   storage::WriteCurveCsv(dir_ + "/curve.csv", c);
   storage::WriteCurveHdf5(dir_ + "/curve.h5", c);
   run.SavePolicy(dir_ + "/" + policy_file_);
@@ -141,7 +155,7 @@ void RunWithOutput(rl::TrainingRun& run, const RunOutput& out, const RunFlags& f
   ProgressLine progress;
   run.Run(
       [&](const rl::RunProgress& p) {
-        progress.Update(p.step, p.total, p.seconds, p.steps_per_s, ProgressDetail(p));
+        progress.Update(p.step, p.total, p.seconds, p.steps_per_s, ProgressDetail(p, run.curve_quantity()));
       },
       [&](const rl::EvalPoint&) { out.Write(run); }, 1.0);
   progress.Finish();
