@@ -9,7 +9,7 @@ apb="$1"
 here="$(cd "$(dirname "$0")" && pwd)"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+source "$(dirname "$0")/../shell_lib.sh"
 
 # the datasets: one policy, two tasks (goals), 6 episodes of 30 steps each
 cat > "$work/td3.toml" <<'TOML'
@@ -38,7 +38,7 @@ run_stage() {
   head -1 "$dir/curve.csv" | grep -qx "step,learner,loss" || fail "$dir/curve.csv is not a loss curve"
 }
 
-start_and_kill() {  # start_and_kill STAGE DIR FULL_DIR [flags...]
+kill_stage() {  # kill_stage STAGE DIR FULL_DIR [flags...]
   local stage="$1" dir="$2" full="$3"; shift 3
   "$apb" meta-dt "$stage" "${preset[@]}" "$@" --threads 2 --out "$dir" > "$dir.log" 2>&1 &
   local pid=$!
@@ -65,7 +65,7 @@ same_as() {  # same_as FULL DIR MODEL_FILE
 # stage 1
 # the preset's 4000 updates
 run_stage world-model "$work/wm"
-start_and_kill world-model "$work/wm-a" "$work/wm"
+kill_stage world-model "$work/wm-a" "$work/wm"
 "$apb" meta-dt --resume "$work/wm-a" --threads 1 > "$work/wm-a.resumed.log" 2>&1 || {
   cat "$work/wm-a.resumed.log"; fail "resume of stage 1 failed"; }
 same_as "$work/wm" "$work/wm-a" world_model.h5
@@ -73,11 +73,11 @@ same_as "$work/wm" "$work/wm-a" world_model.h5
 # stage 2 on stage 1's world model; the prompt is used after update 20 (warm_train)
 dt_budget=(--world-model "$work/wm/world_model.h5")  # 1500 updates
 run_stage train "$work/dt" "${dt_budget[@]}"
-start_and_kill train "$work/dt-a" "$work/dt" "${dt_budget[@]}"
+kill_stage train "$work/dt-a" "$work/dt" "${dt_budget[@]}"
 "$apb" meta-dt --resume "$work/dt-a" > "$work/dt-a.resumed.log" 2>&1 || {
   cat "$work/dt-a.resumed.log"; fail "resume of stage 2 failed"; }
 same_as "$work/dt" "$work/dt-a" policy.h5
-start_and_kill train "$work/dt-b" "$work/dt" "${dt_budget[@]}"
+kill_stage train "$work/dt-b" "$work/dt" "${dt_budget[@]}"
 "$apb" meta-dt --resume "$work/dt-b" --threads 1 > "$work/dt-b.resumed.log" 2>&1 || {
   cat "$work/dt-b.resumed.log"; fail "resume of stage 2 at 1 thread failed"; }
 same_as "$work/dt" "$work/dt-b" policy.h5
