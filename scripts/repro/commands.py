@@ -56,20 +56,31 @@ def baseline(unit, settings, work, iterations=None):
     """A baseline's run at its preset's budget (or `iterations`, for the calibration)."""
     _, command, _ = BASELINES[unit.method]
     variant = ["--variant", unit.method] if command == "maml" else []
-    budget = ["--iterations", str(iterations)] if iterations else []
+    if not iterations:
+        budget = []
+    elif command == "varibad":  # an iteration is one meta-episode of rollout_steps
+        budget = ["--steps", str(iterations * _preset(unit)["varibad"]["rollout_steps"])]
+    else:
+        budget = ["--iterations", str(iterations)]
     return [command, *variant, "--preset", rel(unit.preset_file), "--seed", str(unit.seed),
             *budget, "--out", rel(work)]
 
 
-def baseline_iterations(unit):
-    """Meta-iterations of a baseline's budget, from its preset: apb maml's steps per
-    environment over its two rollouts per iteration; apb pearl's iterations."""
+def _preset(unit):
     import tomllib
     with open(unit.preset_file, "rb") as f:
-        preset = tomllib.load(f)
-    if BASELINES[unit.method][1] == "maml":
+        return tomllib.load(f)
+
+
+def baseline_iterations(unit):
+    """Meta-iterations of a baseline's budget, from its preset: apb maml's steps per
+    environment over its two rollouts per iteration; apb varibad's over its one (a
+    meta-episode); apb pearl's iterations."""
+    preset, command = _preset(unit), BASELINES[unit.method][1]
+    if command in ("maml", "varibad"):
         section = preset[unit.method]
-        return int(section["steps"]) // (2 * int(section["rollout_steps"]))
+        rollouts = 2 if command == "maml" else 1
+        return int(section["steps"]) // (rollouts * int(section["rollout_steps"]))
     return int(preset["iterations"])
 
 

@@ -26,9 +26,9 @@ BASELINES = {  # name -> (label, apb command, preset file suffix)
     "anil": ("ANIL", "maml", ""),
     "cavia": ("CAVIA", "maml", ""),
     "pearl": ("PEARL", "pearl", "-reduced"),
+    "varibad": ("VariBAD", "varibad", "-ood"),
 }
-NOT_IN_GRID = ("VariBAD (`apb varibad`) evaluates on its training tasks only, no OOD test yet; "
-               "Meta-DT (`apb meta-dt`, docs/meta_dt.md) has its stages but not the reference's "
+NOT_IN_GRID = ("Meta-DT (`apb meta-dt`, docs/meta_dt.md) has its stages but not the reference's "
                "stage-0 data (per-task SAC)")
 EPISODE_STEPS = 200  # every family's horizon (apb.md §6)
 

@@ -284,10 +284,13 @@ def build(results, experiments, settings, figures_dir):
           *fig4_section(datas, figures_dir, seeds), "",
           "### Figure 5: meta-RL baselines", "",
           "Units `<experiment>/<baseline>/seed<S>` at their presets' budgets "
-          "(`data/presets/maml/`, `data/presets/pearl/*-reduced.toml`): MAML-TRPO, ANIL and "
-          "CAVIA are meta-trained and then take their test-time gradient steps on the OOD task; "
-          "PEARL infers the OOD task from its own exploration episodes. Not in the grid: "
-          f"{NOT_IN_GRID}.", "", *fig5_section(datas, results), "",
+          "(`data/presets/maml/`, `data/presets/pearl/*-reduced.toml`, "
+          "`data/presets/varibad/*-ood.toml`): MAML-TRPO, ANIL and CAVIA are meta-trained and "
+          "then take their test-time gradient steps on the OOD task (the test column: before "
+          "the first step → after the last); PEARL and VariBAD keep their weights and infer the "
+          "OOD task from consecutive episodes on it (the test column: the first episode → the "
+          "last, at the last evaluation; VariBAD's iterations are meta-episodes). Not in the "
+          f"grid: {NOT_IN_GRID}.", "", *fig5_section(datas, results), "",
           "### Figure 6: behaviour cloning", "",
           "Per seed the mean return of its evaluation episodes at H_eval; mean over seeds with "
           "a Student-t 95% interval, the difference with the bootstrap interval as above.", "",

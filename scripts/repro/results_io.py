@@ -88,27 +88,38 @@ class BaselineSeeds:
 def baseline(results, experiment, method):
     """The finished seeds of one baseline, or None. apb maml: its test-time curve on the OOD
     task(s) (ood_curve.csv, mean over the OOD tasks at gradient step 0 and at the last);
-    apb pearl: its curve's last evaluation on the OOD task(s) (posterior after its
-    exploration episodes)."""
+    apb pearl and apb varibad: the last evaluation's consecutive episodes on the OOD task(s)
+    (adaptation.csv, mean over the OOD tasks of the first episode and of the last)."""
     folders = finished(os.path.join(results, experiment, method, "seed*"))
     if not folders:
         return None
     before, after, ood_steps = [], [], 0
     for folder in folders:
         ood = os.path.join(folder, "ood_curve.csv")
+        episodes = os.path.join(folder, "adaptation.csv")
         if os.path.exists(ood):
-            with open(ood) as f:
-                rows = [r for r in csv.DictReader(f)]
+            rows = read_rows(ood)
             last = max(int(r["gradient_steps"]) for r in rows)
             at = lambda k: [float(r["mean_return"]) for r in rows if int(r["gradient_steps"]) == k]
             before.append(np.mean(at(0)))
             after.append(np.mean(at(last)))
             ood_steps = max(int(r["env_steps"]) for r in rows)
         else:
-            before.append(np.nan)
-            after.append(float(np.mean(read_curve(folder)[1][-1])))
+            rows = read_rows(episodes)
+            final = max(int(r["train_env_steps"]) for r in rows)
+            rows = [r for r in rows if int(r["train_env_steps"]) == final]
+            last = max(int(r["episode"]) for r in rows)
+            at = lambda k: [float(r["return"]) for r in rows if int(r["episode"]) == k]
+            before.append(np.mean(at(1)))
+            after.append(np.mean(at(last)))
+            ood_steps = max(int(r["test_steps"]) for r in rows)
     return BaselineSeeds(np.array(before), np.array(after), ood_steps,
                          [store.read_unit_json(f) for f in folders])
+
+
+def read_rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
 
 
 def expert(results, experiment):

@@ -218,7 +218,7 @@ def finish_training(ctx, unit):
     files = {"curve.csv": curve, "config.toml": config,
              "command.txt": shell_line(["apb", *args]) + "\n",
              store.UNIT_JSON: unit_record(ctx, unit, work, **extra)}
-    for name in BASELINE_FILES:  # the test on the OOD task(s): apb maml's, apb pearl's
+    for name in BASELINE_FILES:  # the test on the OOD task(s): apb maml's, pearl's, varibad's
         if unit.kind == "baseline" and os.path.exists(os.path.join(work, name)):
             files[name] = read_text(os.path.join(work, name))
     store.write_unit(ctx.results_dir(unit), files)

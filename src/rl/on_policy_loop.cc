@@ -11,6 +11,7 @@
 #include "common/rate_window.h"
 #include "rl/checkpoint_io.h"
 #include "rl/sim_state_file.h"
+#include "rl/test_episodes_file.h"
 #include "sim/model.h"
 
 namespace apb::rl {
@@ -21,6 +22,7 @@ using Clock = std::chrono::steady_clock;
 constexpr uint64_t kActionStream = 0x0b01'0000;
 constexpr uint64_t kTaskStream = 0x7a5c'0001;
 constexpr uint64_t kEvalSeedSalt = 0x5eed'e7a1'0000'0002ULL;
+constexpr uint64_t kTestSeedSalt = 0x5eed'7e57'0000'0002ULL;
 constexpr const char* kFormat = "apb-on-policy-checkpoint";
 constexpr int64_t kFormatVersion = 1;
 
@@ -32,7 +34,12 @@ double Seconds(Clock::time_point since) {
 
 }  // namespace
 
-void OnPolicyConfig::Validate() const { ValidateFields(*this, "on-policy run"); }
+void OnPolicyConfig::Validate() const {
+  ValidateFields(*this, "on-policy run");
+  if (!test_family.empty()) sim::GetFamily(test_family);  // names the unknown family
+  if (!test_family.empty() && test_params.empty())
+    throw Error("on-policy run: test_family " + test_family + " without test_params");
+}
 
 LearnerDims LearnerDimsFor(const OnPolicyConfig& config) {
   config.Validate();
@@ -58,6 +65,7 @@ OnPolicyLoop::OnPolicyLoop(const OnPolicyConfig& config, std::unique_ptr<OnPolic
       config_.family, config_.params,
       EvalProtocol{.episodes = config_.eval_episodes, .carry_context = learner_->carry_context()},
       config_.seed ^ kEvalSeedSalt, config_.num_threads, options);
+  if (!config_.test_params.empty()) MakeTestEvaluator(options);
   const int n = sim_->num_envs();
   rollout_ = std::make_unique<RolloutStore>(n, config_.rollout_steps, sim_->obs_dim(),
                                             sim_->act_dim());
@@ -69,6 +77,21 @@ OnPolicyLoop::OnPolicyLoop(const OnPolicyConfig& config, std::unique_ptr<OnPolic
 }
 
 OnPolicyLoop::~OnPolicyLoop() = default;
+
+void OnPolicyLoop::MakeTestEvaluator(const sim::SimOptions& options) {
+  const std::string& family = config_.test_family.empty() ? config_.family : config_.test_family;
+  if (!learner_->one_policy_for_all_tasks())
+    throw Error("on-policy run: test_params: this learner has networks per task, so it can be "
+                "evaluated on its training tasks only");
+  if (sim::FamilyDims(family) != sim::FamilyDims(config_.family))
+    throw Error("on-policy run: test_family " + family + " has other observation or action "
+                "widths than " + config_.family);
+  const int episodes = config_.test_episodes > 0 ? config_.test_episodes : config_.eval_episodes;
+  test_evaluator_ = std::make_unique<Evaluator>(
+      family, config_.test_params,
+      EvalProtocol{.episodes = episodes, .carry_context = learner_->carry_context()},
+      config_.seed ^ kTestSeedSalt, config_.num_threads, options);
+}
 
 // Every learner gets a fresh task from the family's training distribution; its environments
 // start new episodes of it.
@@ -124,7 +147,14 @@ void OnPolicyLoop::Iterate() {
   ++iterations_;
 }
 
-EvalPoint OnPolicyLoop::Evaluate() { return evaluator_->Run(*learner_, step_); }
+EvalPoint OnPolicyLoop::Evaluate() {
+  EvalPoint point = evaluator_->Run(*learner_, step_);
+  if (test_evaluator_) {
+    test_evaluator_->Run(*learner_, step_);
+    test_returns_.push_back(test_evaluator_->episode_returns());
+  }
+  return point;
+}
 
 void OnPolicyLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
                        const std::function<void(const EvalPoint&)>& on_eval,
@@ -176,6 +206,14 @@ void OnPolicyLoop::SavePolicy(const std::string& path) const {
   learner_->SavePolicy(path, config_.family, config_.params);
 }
 
+void OnPolicyLoop::WriteFinalFiles(const std::string& dir) const {
+  if (!test_evaluator_) return;
+  const std::string& family = config_.test_family.empty() ? config_.family : config_.test_family;
+  WriteTestEpisodesCsv(dir + "/adaptation.csv", curve_, config_.test_params,
+                       test_evaluator_->protocol().episodes, sim::GetFamily(family).Horizon(),
+                       test_returns_, "on-policy run");
+}
+
 std::string OnPolicyLoop::TimingSummary() const {
   char line[512];
   std::snprintf(line, sizeof line,
@@ -189,7 +227,8 @@ std::string OnPolicyLoop::TimingSummary() const {
 // Layout (format "apb-on-policy-checkpoint"; attributes run, identity, code_version):
 //   loop/{step,iterations,last_loss} (1); loop/task_params (num_learners); loop/task_rng (4);
 //   loop/action_rng (num_envs x 4); loop/curve_steps (m), loop/curve_returns (m x num_learners)
-//   sim/..., eval/..., learner/...
+//   sim/..., eval/..., learner/...; with a test: test_eval/... and loop/test_returns
+//   (m x test tasks * test episodes)
 // Checkpoints fall between iterations, so the rollout store holds nothing to keep.
 
 void OnPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
@@ -205,6 +244,12 @@ void OnPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription&
     WriteCurve(f, "loop", curve_, task_params_.size());
     WriteSimState(f, "sim", sim_->SaveState());
     evaluator_->Save(f, "eval");
+    if (test_evaluator_) {
+      std::vector<double> returns;
+      for (const auto& r : test_returns_) returns.insert(returns.end(), r.begin(), r.end());
+      WriteVector(f, "loop/test_returns", returns, {test_returns_.size(), TestRowWidth()});
+      test_evaluator_->Save(f, "test_eval");
+    }
     learner_->Save(f, "learner");
     f.Close();
   });
@@ -227,6 +272,11 @@ void OnPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription&
   const auto action_rng = ReadVector<uint64_t>(f, "loop/action_rng", {n, 4});
   std::vector<EvalPoint> curve = ReadCurve(f, "loop", k);
   const sim::BatchSimState sim_state = ReadSimState(f, "sim", *sim_);
+  std::vector<double> test_returns;
+  if (test_evaluator_) {
+    test_returns = ReadVector<double>(f, "loop/test_returns", {curve.size(), TestRowWidth()});
+    test_evaluator_->Load(f, "test_eval");
+  }
   learner_->Load(f, "learner");
   evaluator_->Load(f, "eval");
   if (task_params != task_params_) {  // the resampled tasks' models, before the raw state
@@ -242,6 +292,11 @@ void OnPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription&
   iterations_ = iterations;
   last_loss_ = last_loss;
   curve_ = std::move(curve);
+  test_returns_.clear();
+  if (!test_evaluator_) return;
+  const size_t w = TestRowWidth();
+  for (size_t i = 0; i < curve_.size(); ++i)
+    test_returns_.emplace_back(test_returns.begin() + i * w, test_returns.begin() + (i + 1) * w);
 }
 
 }  // namespace apb::rl

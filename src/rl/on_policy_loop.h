@@ -35,6 +35,12 @@ struct OnPolicyConfig {
   bool resample_tasks = false;         // fresh training tasks every iteration
   int64_t eval_every = 2000;           // environment steps per environment
   int eval_episodes = 5;
+  // The test on other tasks (the OOD task) at every evaluation, for learners with one policy
+  // for every task (VariBAD): test_episodes consecutive episodes on each test task (0:
+  // eval_episodes), beside the evaluation on the training tasks. Empty test_params: no test.
+  std::string test_family;          // "": `family`
+  std::vector<double> test_params;
+  int test_episodes = 0;
   bool never_terminate = false;
   uint64_t seed = 0;
   int num_threads = 0;
@@ -53,6 +59,9 @@ void VisitFields(OnPolicyConfig& c, V& v) {
   v.Field("resample_tasks", c.resample_tasks, {});
   v.Field("eval_every", c.eval_every, {.lo = 1, .hi = 1e10});
   v.Field("eval_episodes", c.eval_episodes, {.lo = 1, .hi = 10000});
+  v.Field("test_family", c.test_family, {});
+  v.Field("test_params", c.test_params, {.lo = -1e6, .hi = 1e6, .max_size = 4096});
+  v.Field("test_episodes", c.test_episodes, {.lo = 0, .hi = 10000});
   v.Field("never_terminate", c.never_terminate, {});
   v.Field("seed", c.seed, {.lo = 0, .hi = 9.0e15});
   v.Field("threads", c.num_threads, {.lo = 0, .hi = 4096, .identity = false});
@@ -91,6 +100,9 @@ class OnPolicyLearner : public EvalPolicy {
   // Whether evaluation carries the task context across consecutive episodes (VariBAD); the
   // loop resets the context whenever it restarts the episodes and shows it every step.
   virtual bool carry_context() const { return false; }
+  // Whether every learner acts with the same networks, so that the learner can be tested on
+  // tasks it was not trained on (OnPolicyConfig::test_params).
+  virtual bool one_policy_for_all_tasks() const { return false; }
 };
 
 // The sizes an on-policy learner is built for (num_learners, obs and action widths, seed);
@@ -105,6 +117,8 @@ class OnPolicyLoop : public TrainingRun, private RolloutSource {
   void Run(const std::function<void(const RunProgress&)>& on_progress,
            const std::function<void(const EvalPoint&)>& on_eval = {},
            double progress_seconds = 1.0) override;
+  // The evaluation on the training tasks (returned) and the test, if any (its returns are
+  // appended to test_returns()).
   EvalPoint Evaluate();
 
   int64_t step() const override { return step_; }
@@ -119,9 +133,13 @@ class OnPolicyLoop : public TrainingRun, private RolloutSource {
     checkpoint_hook_ = std::move(hook);
   }
   void SavePolicy(const std::string& path) const override;
+  // DIR/adaptation.csv (rl/test_episodes_file.h) when the run has a test.
+  void WriteFinalFiles(const std::string& dir) const override;
   std::string TimingSummary() const override;
 
   const OnPolicyConfig& config() const { return config_; }
+  // Per evaluation, the test's episode returns (test tasks x test episodes); empty: no test.
+  const std::vector<std::vector<double>>& test_returns() const { return test_returns_; }
   template <class L>
   L& learner_as() {
     auto* l = dynamic_cast<L*>(learner_.get());
@@ -137,11 +155,17 @@ class OnPolicyLoop : public TrainingRun, private RolloutSource {
   void CollectRollout();
   void ResampleTasks();
   const RolloutStore& CollectAgain() override;
+  void MakeTestEvaluator(const sim::SimOptions& options);
+  size_t TestRowWidth() const {
+    return config_.test_params.size() * static_cast<size_t>(test_evaluator_->protocol().episodes);
+  }
 
   OnPolicyConfig config_;
   std::unique_ptr<OnPolicyLearner> learner_;
   std::unique_ptr<sim::BatchSim> sim_;
   std::unique_ptr<Evaluator> evaluator_;
+  std::unique_ptr<Evaluator> test_evaluator_;  // null: no test
+  std::vector<std::vector<double>> test_returns_;
   std::unique_ptr<RolloutStore> rollout_;
   std::vector<Rng> action_rng_;  // (num_envs) rollout sampling
   Rng task_rng_;                 // task resampling

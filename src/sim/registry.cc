@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "common/error.h"
+#include "sim/model.h"
 #include "sim/tasks/families.h"
 
 namespace apb::sim {
@@ -38,6 +39,12 @@ const TaskFamily& GetFamily(const std::string& name) {
   std::string valid;
   for (const auto& n : FamilyNames()) valid += (valid.empty() ? "" : ", ") + n;
   throw Error("unknown task family '" + name + "'; valid families: " + valid);
+}
+
+std::pair<int, int> FamilyDims(const std::string& name) {
+  const TaskFamily& family = GetFamily(name);
+  const ModelPtr model = LoadBundledModel(family.ModelName());
+  return {family.ObsDim(*model), model->nu};
 }
 
 }  // namespace apb::sim

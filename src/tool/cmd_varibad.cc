@@ -1,9 +1,12 @@
 // apb varibad: VariBAD meta-training (rl/algos/varibad.h) on one task family: --tasks task
 // slots, each drawing a fresh training task every iteration (one BAMDP meta-episode of
 // rollout_steps steps), one shared policy and belief encoder. Presets: data/presets/varibad/
-// (`--preset cheetah-vel`), keys of [varibad]. Evaluation: the initial tasks, consecutive episodes with the belief carried
-// across them. Writes DIR/config.toml, and after every evaluation DIR/curve.csv, DIR/curve.h5
-// and DIR/policy.h5 (the policy networks; the encoder and normalisers are in the checkpoint).
+// (`--preset cheetah-vel`), keys of [varibad]. Every evaluation runs consecutive episodes with
+// the belief carried across them, on the initial training tasks (the curve) and on the test
+// tasks: test_params, by default the OOD task(s) of test_family (by default `family`). Writes
+// DIR/config.toml, after every evaluation DIR/curve.csv, DIR/curve.h5 and DIR/policy.h5 (the
+// policy networks; the encoder and normalisers are in the checkpoint), and at the end
+// DIR/adaptation.csv (the test's episodes, rl/test_episodes_file.h).
 #include <memory>
 #include <string>
 
@@ -64,6 +67,11 @@ void Run(const VaribadFlags& f, CLI::App* cmd) {
   if (given("--tasks") || config.loop.params.size() <= 1) {
     Rng rng(config.loop.seed, kTaskSamplerStream);
     config.loop.params = sim::GetFamily(config.loop.family).SampleTrainParams(f.tasks, rng);
+  }
+  if (config.loop.test_params.empty()) {
+    const std::string& test = config.loop.test_family.empty() ? config.loop.family
+                                                              : config.loop.test_family;
+    config.loop.test_params = sim::GetFamily(test).OodParams();
   }
   ValidateFields(config, "apb varibad");
   const std::unique_ptr<rl::OnPolicyLoop> loop = rl::MakeVaribadLoop(config);

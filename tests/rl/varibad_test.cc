@@ -1,13 +1,17 @@
 // The VariBAD learner on the on-policy loop: the belief carried across the episode boundary
-// inside a meta-episode and reset at the next, the same curve on 1 and 2 threads, and a
-// checkpoint that resumes bit-identically after the run is killed.
+// inside a meta-episode and reset at the next, the same curve and test (OOD) episodes on 1 and
+// 2 threads, a checkpoint that resumes bit-identically after the run is killed, and the
+// test's file and refusals.
 #include "rl/algos/varibad.h"
 
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include <gtest/gtest.h>
 
 #include "common/expect_error.h"
+#include "rl/algos/vpg.h"
 
 namespace apb::rl {
 namespace {
@@ -24,6 +28,8 @@ VaribadRunConfig Small(int threads) {
   r.loop.steps = 100 * 6;
   r.loop.eval_every = 200;
   r.loop.eval_episodes = 2;
+  r.loop.test_params = {1.5 * 3.141592653589793, 0.5};  // the OOD goal and one more
+  r.loop.test_episodes = 3;
   r.loop.seed = 4;
   r.loop.num_threads = threads;
   VaribadConfig& v = r.varibad;
@@ -79,6 +85,10 @@ TEST(Varibad, SameSeedSameCurveOnOneAndTwoThreads) {
   ASSERT_EQ(one->curve().size(), 4u);  // steps 0, 200, 400, 600
   for (size_t i = 0; i < one->curve().size(); ++i)
     EXPECT_EQ(one->curve()[i].returns, two->curve()[i].returns) << i;
+  ASSERT_EQ(one->test_returns().size(), 4u);  // one test per evaluation
+  for (const auto& r : one->test_returns()) EXPECT_EQ(r.size(), 2u * 3u);  // tasks x episodes
+  EXPECT_EQ(one->test_returns(), two->test_returns());
+  EXPECT_NE(one->test_returns()[0][0], one->test_returns()[0][3]);  // two tasks, not one
   const auto& va = one->learner_as<VaribadLearner>();
   const auto& vb = two->learner_as<VaribadLearner>();
   EXPECT_EQ(va.last_vae_loss().total, vb.last_vae_loss().total);
@@ -110,10 +120,46 @@ TEST(Varibad, CheckpointResumesBitIdenticallyAfterAKill) {
   ASSERT_EQ(resumed->curve().size(), full->curve().size());
   for (size_t i = 0; i < full->curve().size(); ++i)
     EXPECT_EQ(resumed->curve()[i].returns, full->curve()[i].returns) << i;
+  EXPECT_EQ(resumed->test_returns(), full->test_returns());
   const auto& va = resumed->learner_as<VaribadLearner>();
   const auto& vb = full->learner_as<VaribadLearner>();
   EXPECT_EQ(va.last_vae_loss().total, vb.last_vae_loss().total);
   std::filesystem::remove(path);
+}
+
+TEST(Varibad, TestEpisodesFileHasEveryEvaluationTaskAndEpisode) {
+  VaribadRunConfig r = Small(1);
+  r.loop.steps = 200;
+  const auto loop = MakeVaribadLoop(r);
+  loop->Run(nullptr);
+  const std::string dir = ::testing::TempDir();
+  loop->WriteFinalFiles(dir);
+  std::ifstream in(dir + "/adaptation.csv");
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "train_env_steps,test_param,episode,test_steps,return");
+  std::vector<std::string> rows;
+  while (std::getline(in, line)) rows.push_back(line);
+  ASSERT_EQ(rows.size(), 2u * 2u * 3u);  // evaluations at steps 0 and 200 x tasks x episodes
+  EXPECT_EQ(rows[0].substr(0, rows[0].rfind(',')), "0,4.71239,1,50");
+  EXPECT_EQ(rows[11].substr(0, rows[11].rfind(',')), "200,0.5,3,150");
+  const double last = std::stod(rows[11].substr(rows[11].rfind(',') + 1));
+  EXPECT_NEAR(last, loop->test_returns()[1][5], 1e-6 * (1.0 + std::abs(last)));
+  std::filesystem::remove(dir + "/adaptation.csv");
+}
+
+TEST(Varibad, TestTasksMustFitThePolicy) {
+  VaribadRunConfig r = Small(1);
+  r.loop.test_family = "cheetah-vel";  // 17 observation columns, 6 actions
+  apb::testing::ExpectErrorMentions([&] { MakeVaribadLoop(r); }, "test_family cheetah-vel");
+  r.loop.test_params.clear();
+  apb::testing::ExpectErrorMentions([&] { MakeVaribadLoop(r); }, "without test_params");
+}
+
+TEST(Varibad, ALearnerWithNetworksPerTaskHasNoTestOnOtherTasks) {
+  VpgRunConfig v;
+  v.loop = Small(1).loop;
+  apb::testing::ExpectErrorMentions([&] { MakeVpgLoop(v); }, "evaluated on its training tasks only");
 }
 
 TEST(Varibad, AnIterationMustBeAWholeMetaEpisode) {

@@ -14,7 +14,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
                                 "scripts"))
-from repro import backbones, grid, grid_state, rates, runner, stats, store  # noqa: E402
+from repro import backbones, commands, grid, grid_state, rates, runner, stats, store  # noqa: E402
 
 
 def finished_unit(folder, record=None):
@@ -95,17 +95,19 @@ class GridTest(unittest.TestCase):
         self.assertEqual([e.name for e in experiments], grid.PAPER)
         kinds = [u.kind for u in units]
         # 5 meta-trainings (cheetah-dir shares cheetah-vel's), 6 x 3 x 2 x 2 seed groups,
-        # 6 x (expert, APB-BC, full), 6 x 4 baselines x 3 seeds, 6 slots of the others
+        # 6 x (expert, APB-BC, full), 6 x 4 baselines x 3 seeds and VariBAD's 3 seeds on the
+        # cheetah pair (its only -ood presets), 6 slots of the others
         self.assertEqual((kinds.count("meta"), kinds.count("adapt"), kinds.count("expert"),
                           kinds.count("bc"), kinds.count("baseline"), kinds.count("slot")),
-                         (5, 72, 6, 12, 72, 6))
+                         (5, 72, 6, 12, 72 + 6, 6))
         ids = [u.id for u in units]
         self.assertEqual(ids[0], "meta-train/cheetah-vel")
         self.assertEqual(ids[1], "cheetah-vel/apb-param/seed1")
         self.assertLess(ids.index("cheetah-dir/scratch-action/seed2"),
                         ids.index("cheetah-vel/bc/expert"))
         self.assertLess(ids.index("cheetah-dir/bc/full"), ids.index("cheetah-vel/maml/seed1"))
-        self.assertLess(ids.index("cheetah-dir/pearl/seed3"), ids.index("meta-train/ant-goal"))
+        self.assertLess(ids.index("cheetah-dir/varibad/seed3"), ids.index("meta-train/ant-goal"))
+        self.assertNotIn("ant-dir/varibad/seed1", ids)
         self.assertEqual(by_id_of(units)["ant-dir/pearl/seed2"].preset_file,
                          os.path.join(grid.ROOT, "data", "presets", "pearl", "ant-dir-reduced.toml"))
         by_id = {u.id: u for u in units}
@@ -122,6 +124,16 @@ class GridTest(unittest.TestCase):
         # the reduced PEARL preset runs 100 iterations
         self.assertEqual(rates.minutes(pearl, table, settings), (60 + 100 * 30) / 60)
         self.assertIsNone(rates.minutes(maml, table, settings))  # not calibrated
+
+    def test_varibad_budget_counts_meta_episodes(self):
+        _, settings, units = grid.build("paper")
+        varibad = by_id_of(units)["cheetah-dir/varibad/seed2"]
+        # 1 250 000 steps per task slot, one 400-step meta-episode per iteration
+        self.assertEqual(commands.baseline_iterations(varibad), 3125)
+        args = commands.baseline(varibad, settings, "/tmp/w", iterations=2)
+        self.assertEqual(args[:3], ["varibad", "--preset", "data/presets/varibad/cheetah-dir-ood.toml"])
+        self.assertEqual(args[args.index("--steps") + 1], "800")
+        self.assertNotIn("--iterations", args)
 
     def test_blocked_until_its_meta_training_is_done(self):
         with tempfile.TemporaryDirectory() as tmp:

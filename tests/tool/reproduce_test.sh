@@ -4,8 +4,8 @@
 # it from its checkpoint to the same curve as a run never stopped; a unit folder without a
 # valid manifest is partial and redone; the provenance attributes of a backbone do not change
 # what `apb adapt --backbone` does; a backbone whose provenance does not match the preset is
-# refused by name; the whole grid finishes (the baselines' units with it: MAML, ANIL, CAVIA and
-# PEARL on tiny presets) and scripts/figures redraws the same document twice.
+# refused by name; the whole grid finishes (the baselines' units with it: MAML, ANIL, CAVIA,
+# PEARL and VariBAD on tiny presets) and scripts/figures redraws the same document twice.
 #   reproduce_test.sh PATH_TO_APB
 set -euo pipefail
 apb="$(realpath "$1")"
@@ -144,9 +144,10 @@ echo "reproduce_test: an outside run imports as the grid's unit; unfinished or c
 # 6. the rest of the grid, then the figures twice (same document)
 "${repro[@]}" run --minutes 5 > "$work/run-all.log"
 "${repro[@]}" status > "$work/status.log"
-grep -q "37 units: 35 done, 2 not implemented" "$work/status.log" || { cat "$work/status.log"; fail "grid"; }
+grep -q "38 units: 36 done, 2 not implemented" "$work/status.log" || { cat "$work/status.log"; fail "grid"; }
 # the baselines of the experiment that has their presets: their test on the OOD task kept
-for f in maml/seed1/ood_curve.csv cavia/seed1/meta_train.csv pearl/seed1/adaptation.csv; do
+for f in maml/seed1/ood_curve.csv cavia/seed1/meta_train.csv pearl/seed1/adaptation.csv \
+         varibad/seed1/adaptation.csv; do
   [[ -s "$work/results/test-cheetah-vel/$f" ]] || fail "baseline unit file $f missing"
 done
 marker="$(grep -o '<!-- BEGIN scripts/figures[^>]*-->' "$root/scripts/figures")"
@@ -157,7 +158,7 @@ figures=("$root/scripts/figures" --grid test --results "$work/results" --doc "$w
 cp "$work/doc.md" "$work/doc1.md"
 "${figures[@]}" --check || fail "a second scripts/figures gives another document"
 grep -q "The paper's claim .* 4 seeds: \*\*" "$work/doc.md" || fail "no verdict in the document"
-for row in "| MAML-TRPO | 1 | " "| ANIL | 1 | " "| CAVIA | 1 | " "| PEARL | 1 | "; do
+for row in "| MAML-TRPO | 1 | " "| ANIL | 1 | " "| CAVIA | 1 | " "| PEARL | 1 | " "| VariBAD | 1 | "; do
   grep -qF -- "$row" "$work/doc.md" || fail "no Figure 5 row '$row'"
 done
 for f in repro_fig4.png repro_fig4_both.png repro_fig6.png repro_fig7.png repro_meta.png; do

@@ -3,13 +3,12 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <optional>
 
 #include <oneapi/tbb/global_control.h>
 
-#include "common/atomic_file.h"
 #include "common/error.h"
+#include "rl/test_episodes_file.h"
 #include "sim/model.h"
 
 namespace apb::rl {
@@ -29,13 +28,6 @@ double Seconds(Clock::time_point since) {
 }
 
 std::span<float> Flat(nn::RowMatrix& m) { return {m.data(), static_cast<size_t>(m.size())}; }
-
-// (obs_dim, act_dim) of a family.
-std::pair<int, int> FamilyDims(const std::string& name) {
-  const sim::TaskFamily& family = sim::GetFamily(name);
-  const sim::ModelPtr model = sim::LoadBundledModel(family.ModelName());
-  return {family.ObsDim(*model), model->nu};
-}
 
 }  // namespace
 
@@ -59,8 +51,8 @@ PearlLoop::PearlLoop(const PearlRunConfig& config, dist::Communicator* comm)
   const PearlLoopConfig& c = config_.loop;
   const std::string test_family = c.test_family.empty() ? c.family : c.test_family;
   test_params_ = c.test_params.empty() ? sim::GetFamily(test_family).OodParams() : c.test_params;
-  const auto [ds, da] = FamilyDims(c.family);
-  if (FamilyDims(test_family) != std::pair{ds, da})
+  const auto [ds, da] = sim::FamilyDims(c.family);
+  if (sim::FamilyDims(test_family) != std::pair{ds, da})
     throw Error("pearl run: test_family " + test_family + " has other observation or action "
                 "widths than " + c.family);
   const int tasks = static_cast<int>(c.params.size());
@@ -278,25 +270,10 @@ void PearlLoop::SavePolicy(const std::string& path) const {
 }
 
 void PearlLoop::WriteFinalFiles(const std::string& dir) const {
-  const int k = config_.loop.eval_episodes;
   const std::string test_family =
       config_.loop.test_family.empty() ? config_.loop.family : config_.loop.test_family;
-  const int horizon = sim::GetFamily(test_family).Horizon();
-  WriteAtomically(dir + "/adaptation.csv", [&](const std::string& tmp) {
-    std::ofstream out(tmp);
-    // test_steps: env steps on the test task at the episode's end, at the family's horizon
-    out << "train_env_steps,test_param,episode,test_steps,return\n";
-    for (size_t i = 0; i < curve_.size(); ++i)
-      for (size_t t = 0; t < test_params_.size(); ++t)
-        for (int e = 0; e < k; ++e) {
-          char line[160];
-          std::snprintf(line, sizeof line, "%lld,%.6g,%d,%lld,%.6f\n",
-                        static_cast<long long>(curve_[i].step), test_params_[t], e + 1,
-                        static_cast<long long>(e + 1) * horizon, eval_returns_[i][t * k + e]);
-          out << line;
-        }
-    if (!out.flush()) throw Error("pearl: cannot write " + tmp);
-  });
+  WriteTestEpisodesCsv(dir + "/adaptation.csv", curve_, test_params_, config_.loop.eval_episodes,
+                       sim::GetFamily(test_family).Horizon(), eval_returns_, "pearl");
   learner_->SaveEncoder(dir + "/encoder.h5");
 }
 

@@ -74,6 +74,7 @@ class VaribadLearner : public OnPolicyLearner {
   void ResetContext(int num_envs) override;
   void ObserveContext(const StepRows& step) override;
   bool carry_context() const override { return true; }
+  bool one_policy_for_all_tasks() const override { return true; }
   double Update(const RolloutStore& rollout) override;
   void Save(h5::File& f, const std::string& group) const override;
   void Load(const h5::File& f, const std::string& group) override;
