@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -160,6 +161,67 @@ TEST(Varibad, ALearnerWithNetworksPerTaskHasNoTestOnOtherTasks) {
   VpgRunConfig v;
   v.loop = Small(1).loop;
   apb::testing::ExpectErrorMentions([&] { MakeVpgLoop(v); }, "evaluated on its training tasks only");
+}
+
+// Two goals of point-reach, 45° and 135° on the circle of radius 0.5, 8 task slots each (no
+// resampling); the test: 4 environments per goal, 3 consecutive episodes with the belief
+// carried.
+VaribadRunConfig TwoGoals() {
+  const double g0 = 0.25 * std::numbers::pi, g1 = 0.75 * std::numbers::pi;
+  VaribadRunConfig r;
+  r.loop.family = "point-reach";
+  r.loop.params.clear();
+  for (int i = 0; i < 8; ++i) r.loop.params.insert(r.loop.params.end(), {g0, g1});
+  r.loop.envs_per_learner = 1;
+  r.loop.rollout_steps = 100;
+  r.loop.resample_tasks = false;
+  r.loop.steps = 300000;
+  r.loop.eval_every = 300000;
+  r.loop.eval_episodes = 2;
+  r.loop.test_params = {g0, g0, g0, g0, g1, g1, g1, g1};
+  r.loop.test_episodes = 3;
+  r.loop.seed = 2;
+  VaribadConfig& v = r.varibad;
+  v.policy_hidden = {64, 64};
+  v.buffer_trajectories = 200;
+  v.ppo.clip = 0.05;
+  v.ppo.epochs = 4;
+  v.ppo.minibatches = 4;
+  v.ppo.learning_rate = 3e-4;
+  v.vae.encoder = {.action_embed = 8, .state_embed = 16, .reward_embed = 8, .hidden = 64,
+                   .latent = 5};
+  v.vae.decoder_hidden = {32, 32};
+  v.vae.batch = 10;
+  v.vae.elbo_samples = 50;
+  v.vae.decode_samples = 50;
+  v.vae.tbptt = 100;
+  return r;
+}
+
+// Too slow for ctest (3 000 iterations: about 70 s on one thread at load 4), so disabled; run
+//   rl_varibad_test --gtest_also_run_disabled_tests --gtest_filter='*TwoGoal*'
+// Doing nothing scores about -25 per 50-step episode; heading for the midpoint of the two
+// goals about -18, for the wrong goal about -35. The policy with the prior belief heads for
+// one goal; from the second episode on the belief must have found the other one too. Seed 2
+// with apb varibad at the same settings (docs/results.md, "VariBAD on two goals"): first
+// episode -12.4 and -15.8, second -8.0 and -9.2. With PPO's default clip 0.1 instead of 0.05
+// (learning rate 3e-4 or 7e-4) the same setup found both goals at some evaluations and lost
+// one at others.
+TEST(Varibad, DISABLED_TwoGoalPointReachFindsTheGoalInTheSecondEpisode) {
+  const auto loop = MakeVaribadLoop(TwoGoals());
+  loop->Run(nullptr);
+  const std::vector<double>& r = loop->test_returns().back();  // (8 environments x 3 episodes)
+  double first[2] = {0, 0}, second[2] = {0, 0};
+  for (int e = 0; e < 8; ++e) {
+    first[e / 4] += r[e * 3] / 4;
+    second[e / 4] += r[e * 3 + 1] / 4;
+  }
+  for (int goal = 0; goal < 2; ++goal) {
+    EXPECT_GT(second[goal], -13.0) << "goal " << goal << ", first episode " << first[goal];
+  }
+  // the goal the prior belief misses gains from the context
+  const int missed = first[0] < first[1] ? 0 : 1;
+  EXPECT_GT(second[missed], first[missed] + 3.0);
 }
 
 TEST(Varibad, AnIterationMustBeAWholeMetaEpisode) {
