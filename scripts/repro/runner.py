@@ -17,7 +17,8 @@ from . import backbones, commands, store
 from .machine import ROOT, ReproError, cpu_model, gemm_kernel, load_average, sha256
 
 FINISHED = "finished.json"  # written into the work dir once its apb run(s) exited cleanly
-BASELINE_FILES = ("ood_curve.csv", "meta_train.csv", "adaptation.csv")  # besides curve.csv
+BASELINE_FILES = ("ood_curve.csv", "meta_train.csv", "adaptation.csv",  # besides curve.csv
+                  "eval_episodes.csv")
 
 
 class Context:

@@ -28,6 +28,23 @@ constexpr int64_t kFormatVersion = 1;
 
 std::span<float> Flat(nn::RowMatrix& m) { return {m.data(), static_cast<size_t>(m.size())}; }
 
+// Rows of episode returns, one per evaluation, as one (evaluations x width) dataset.
+void WriteEpisodeRows(h5::File& f, const std::string& name,
+                      const std::vector<std::vector<double>>& rows, size_t width) {
+  std::vector<double> flat;
+  for (const auto& r : rows) flat.insert(flat.end(), r.begin(), r.end());
+  WriteVector(f, name, flat, {rows.size(), width});
+}
+
+std::vector<std::vector<double>> ReadEpisodeRows(const h5::File& f, const std::string& name,
+                                                 size_t count, size_t width) {
+  const std::vector<double> flat = ReadVector<double>(f, name, {count, width});
+  std::vector<std::vector<double>> rows;
+  for (size_t i = 0; i < count; ++i)
+    rows.emplace_back(flat.begin() + i * width, flat.begin() + (i + 1) * width);
+  return rows;
+}
+
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
@@ -149,6 +166,7 @@ void OnPolicyLoop::Iterate() {
 
 EvalPoint OnPolicyLoop::Evaluate() {
   EvalPoint point = evaluator_->Run(*learner_, step_);
+  if (learner_->carry_context()) eval_returns_.push_back(evaluator_->episode_returns());
   if (test_evaluator_) {
     test_evaluator_->Run(*learner_, step_);
     test_returns_.push_back(test_evaluator_->episode_returns());
@@ -207,6 +225,11 @@ void OnPolicyLoop::SavePolicy(const std::string& path) const {
 }
 
 void OnPolicyLoop::WriteFinalFiles(const std::string& dir) const {
+  if (learner_->carry_context()) {
+    WriteTestEpisodesCsv(dir + "/eval_episodes.csv", curve_, config_.params,
+                         config_.eval_episodes, sim::GetFamily(config_.family).Horizon(),
+                         eval_returns_, "on-policy run");
+  }
   if (!test_evaluator_) return;
   const std::string& family = config_.test_family.empty() ? config_.family : config_.test_family;
   WriteTestEpisodesCsv(dir + "/adaptation.csv", curve_, config_.test_params,
@@ -227,7 +250,8 @@ std::string OnPolicyLoop::TimingSummary() const {
 // Layout (format "apb-on-policy-checkpoint"; attributes run, identity, code_version):
 //   loop/{step,iterations,last_loss} (1); loop/task_params (num_learners); loop/task_rng (4);
 //   loop/action_rng (num_envs x 4); loop/curve_steps (m), loop/curve_returns (m x num_learners)
-//   sim/..., eval/..., learner/...; with a test: test_eval/... and loop/test_returns
+//   sim/..., eval/..., learner/...; a learner that carries its context: loop/eval_returns
+//   (m x num_learners * eval episodes); with a test: test_eval/... and loop/test_returns
 //   (m x test tasks * test episodes)
 // Checkpoints fall between iterations, so the rollout store holds nothing to keep.
 
@@ -244,10 +268,10 @@ void OnPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription&
     WriteCurve(f, "loop", curve_, task_params_.size());
     WriteSimState(f, "sim", sim_->SaveState());
     evaluator_->Save(f, "eval");
+    if (learner_->carry_context())
+      WriteEpisodeRows(f, "loop/eval_returns", eval_returns_, EvalRowWidth());
     if (test_evaluator_) {
-      std::vector<double> returns;
-      for (const auto& r : test_returns_) returns.insert(returns.end(), r.begin(), r.end());
-      WriteVector(f, "loop/test_returns", returns, {test_returns_.size(), TestRowWidth()});
+      WriteEpisodeRows(f, "loop/test_returns", test_returns_, TestRowWidth());
       test_evaluator_->Save(f, "test_eval");
     }
     learner_->Save(f, "learner");
@@ -272,9 +296,11 @@ void OnPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription&
   const auto action_rng = ReadVector<uint64_t>(f, "loop/action_rng", {n, 4});
   std::vector<EvalPoint> curve = ReadCurve(f, "loop", k);
   const sim::BatchSimState sim_state = ReadSimState(f, "sim", *sim_);
-  std::vector<double> test_returns;
+  std::vector<std::vector<double>> eval_returns, test_returns;
+  if (learner_->carry_context())
+    eval_returns = ReadEpisodeRows(f, "loop/eval_returns", curve.size(), EvalRowWidth());
   if (test_evaluator_) {
-    test_returns = ReadVector<double>(f, "loop/test_returns", {curve.size(), TestRowWidth()});
+    test_returns = ReadEpisodeRows(f, "loop/test_returns", curve.size(), TestRowWidth());
     test_evaluator_->Load(f, "test_eval");
   }
   learner_->Load(f, "learner");
@@ -292,11 +318,8 @@ void OnPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription&
   iterations_ = iterations;
   last_loss_ = last_loss;
   curve_ = std::move(curve);
-  test_returns_.clear();
-  if (!test_evaluator_) return;
-  const size_t w = TestRowWidth();
-  for (size_t i = 0; i < curve_.size(); ++i)
-    test_returns_.emplace_back(test_returns.begin() + i * w, test_returns.begin() + (i + 1) * w);
+  eval_returns_ = std::move(eval_returns);
+  test_returns_ = std::move(test_returns);
 }
 
 }  // namespace apb::rl

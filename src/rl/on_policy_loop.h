@@ -133,13 +133,17 @@ class OnPolicyLoop : public TrainingRun, private RolloutSource {
     checkpoint_hook_ = std::move(hook);
   }
   void SavePolicy(const std::string& path) const override;
-  // DIR/adaptation.csv (rl/test_episodes_file.h) when the run has a test.
+  // DIR/adaptation.csv (rl/test_episodes_file.h) when the run has a test; DIR/eval_episodes.csv
+  // (the same layout, on the training tasks) when the learner carries its context.
   void WriteFinalFiles(const std::string& dir) const override;
   std::string TimingSummary() const override;
 
   const OnPolicyConfig& config() const { return config_; }
   // Per evaluation, the test's episode returns (test tasks x test episodes); empty: no test.
   const std::vector<std::vector<double>>& test_returns() const { return test_returns_; }
+  // Per evaluation, the training tasks' episode returns (learners x eval episodes), kept when
+  // the learner carries its context across them (the curve is their mean); else empty.
+  const std::vector<std::vector<double>>& eval_returns() const { return eval_returns_; }
   template <class L>
   L& learner_as() {
     auto* l = dynamic_cast<L*>(learner_.get());
@@ -156,6 +160,9 @@ class OnPolicyLoop : public TrainingRun, private RolloutSource {
   void ResampleTasks();
   const RolloutStore& CollectAgain() override;
   void MakeTestEvaluator(const sim::SimOptions& options);
+  size_t EvalRowWidth() const {
+    return config_.params.size() * static_cast<size_t>(config_.eval_episodes);
+  }
   size_t TestRowWidth() const {
     return config_.test_params.size() * static_cast<size_t>(test_evaluator_->protocol().episodes);
   }
@@ -165,7 +172,7 @@ class OnPolicyLoop : public TrainingRun, private RolloutSource {
   std::unique_ptr<sim::BatchSim> sim_;
   std::unique_ptr<Evaluator> evaluator_;
   std::unique_ptr<Evaluator> test_evaluator_;  // null: no test
-  std::vector<std::vector<double>> test_returns_;
+  std::vector<std::vector<double>> test_returns_, eval_returns_;
   std::unique_ptr<RolloutStore> rollout_;
   std::vector<Rng> action_rng_;  // (num_envs) rollout sampling
   Rng task_rng_;                 // task resampling

@@ -2,6 +2,7 @@
 // VariBAD): every test evaluation's episodes on the test (OOD) tasks, in order, against the
 // environment steps taken on the test task by the episode's end. One row per evaluation,
 // test task and episode: train_env_steps, test_param, episode (1-based), test_steps, return.
+// VariBAD's DIR/eval_episodes.csv has the same layout for its evaluation on training tasks.
 #pragma once
 
 #include <string>

@@ -89,6 +89,7 @@ TEST(Varibad, SameSeedSameCurveOnOneAndTwoThreads) {
   ASSERT_EQ(one->test_returns().size(), 4u);  // one test per evaluation
   for (const auto& r : one->test_returns()) EXPECT_EQ(r.size(), 2u * 3u);  // tasks x episodes
   EXPECT_EQ(one->test_returns(), two->test_returns());
+  EXPECT_EQ(one->eval_returns(), two->eval_returns());
   EXPECT_NE(one->test_returns()[0][0], one->test_returns()[0][3]);  // two tasks, not one
   const auto& va = one->learner_as<VaribadLearner>();
   const auto& vb = two->learner_as<VaribadLearner>();
@@ -122,6 +123,7 @@ TEST(Varibad, CheckpointResumesBitIdenticallyAfterAKill) {
   for (size_t i = 0; i < full->curve().size(); ++i)
     EXPECT_EQ(resumed->curve()[i].returns, full->curve()[i].returns) << i;
   EXPECT_EQ(resumed->test_returns(), full->test_returns());
+  EXPECT_EQ(resumed->eval_returns(), full->eval_returns());
   const auto& va = resumed->learner_as<VaribadLearner>();
   const auto& vb = full->learner_as<VaribadLearner>();
   EXPECT_EQ(va.last_vae_loss().total, vb.last_vae_loss().total);
@@ -147,6 +149,18 @@ TEST(Varibad, TestEpisodesFileHasEveryEvaluationTaskAndEpisode) {
   const double last = std::stod(rows[11].substr(rows[11].rfind(',') + 1));
   EXPECT_NEAR(last, loop->test_returns()[1][5], 1e-6 * (1.0 + std::abs(last)));
   std::filesystem::remove(dir + "/adaptation.csv");
+  // the training tasks' episodes: the curve is their mean per learner
+  std::ifstream train(dir + "/eval_episodes.csv");
+  rows.clear();
+  while (std::getline(train, line)) rows.push_back(line);
+  ASSERT_EQ(rows.size(), 1u + 2u * 3u * 2u);  // header; evaluations x learners x 2 episodes
+  for (size_t i = 0; i < loop->curve().size(); ++i) {
+    const std::vector<double>& r = loop->eval_returns()[i];
+    ASSERT_EQ(r.size(), 3u * 2u);
+    for (size_t l = 0; l < 3; ++l)
+      EXPECT_NEAR(loop->curve()[i].returns[l], (r[l * 2] + r[l * 2 + 1]) / 2, 1e-9) << i << " " << l;
+  }
+  std::filesystem::remove(dir + "/eval_episodes.csv");
 }
 
 TEST(Varibad, TestTasksMustFitThePolicy) {

@@ -147,7 +147,7 @@ echo "reproduce_test: an outside run imports as the grid's unit; unfinished or c
 grep -q "38 units: 36 done, 2 not implemented" "$work/status.log" || { cat "$work/status.log"; fail "grid"; }
 # the baselines of the experiment that has their presets: their test on the OOD task kept
 for f in maml/seed1/ood_curve.csv cavia/seed1/meta_train.csv pearl/seed1/adaptation.csv \
-         varibad/seed1/adaptation.csv; do
+         varibad/seed1/adaptation.csv varibad/seed1/eval_episodes.csv; do
   [[ -s "$work/results/test-cheetah-vel/$f" ]] || fail "baseline unit file $f missing"
 done
 marker="$(grep -o '<!-- BEGIN scripts/figures[^>]*-->' "$root/scripts/figures")"
