@@ -18,6 +18,7 @@ add_library(apb_rl STATIC
   policy_file.cc
   adaptation.cc
   collect.cc
+  collect_actor.cc
   behaviour_cloning.cc
   # one file pair per algorithm
   algos/td3.cc

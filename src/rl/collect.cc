@@ -27,8 +27,8 @@ struct RoundBuffers {
 };
 
 // One episode per environment (all start together), at most `h` steps each.
-void RunRound(const nn::ApbPolicy& policy, int h, sim::BatchSim& sim,
-              nn::ApbPolicyCache& cache, RoundBuffers& b) {
+void RunRound(CollectActor& actor, int h, sim::BatchSim& sim, std::span<Rng> rngs,
+              nn::RowMatrix& actions, RoundBuffers& b) {
   const int n = sim.num_envs(), ds = sim.obs_dim(), da = sim.act_dim();
   std::fill(b.length.begin(), b.length.end(), 0);
   std::fill(b.ret.begin(), b.ret.end(), 0.0);
@@ -38,8 +38,8 @@ void RunRound(const nn::ApbPolicy& policy, int h, sim::BatchSim& sim,
     for (int e = 0; e < n; ++e)
       if (b.length[e] == t)
         std::copy_n(sim.obs().data() + size_t(e) * ds, ds, b.obs.data() + (size_t(e) * h + t) * ds);
-    policy.Forward({sim.obs().data(), n, ds}, n, cache);
-    const nn::ConstMatrixView a = policy.Action(cache, n);
+    actor.Act({sim.obs().data(), n, ds}, rngs, nn::View(actions));
+    const nn::ConstMatrixView a = nn::View(actions);
     sim.Step({a.data, size_t(n) * da}, n, da);
     for (int e = 0; e < n; ++e) {
       if (b.length[e] != t) continue;  // its episode already ended this round
@@ -69,37 +69,41 @@ void CollectConfig::Validate() const {
   if (num_threads < 0) throw Error("collect: --threads must be >= 0 (0: all cores)");
 }
 
-CollectStats Collect(const nn::ApbPolicy& policy, const CollectConfig& config,
+CollectStats Collect(CollectActor& actor, const CollectConfig& config,
                      storage::DatasetWriter* out) {
   config.Validate();
-  if (policy.config().num_tasks != 1) throw Error("collect: the policy must have one task");
   sim::BatchSimConfig sc;
   sc.family = config.family;
   sc.params.assign(config.num_envs, config.param);
   sc.seed = config.seed;
   sc.num_threads = config.num_threads;
+  sc.options.never_terminate = config.never_terminate;
   sim::BatchSim sim(sc);
   const int h = config.horizon == 0 ? sim.horizon() : config.horizon;
   if (h > sim.horizon())
     throw Error("collect: --horizon " + std::to_string(h) + " exceeds the family's " +
                 std::to_string(sim.horizon()));
   const int n = sim.num_envs(), ds = sim.obs_dim(), da = sim.act_dim();
-  if (policy.config().obs_dim != ds || policy.config().act_dim != da)
+  if (actor.obs_dim() != ds || actor.act_dim() != da)
     throw Error("collect: the policy's obs/act dims do not match family " + config.family);
   if (out->info().obs_dim != ds || out->info().act_dim != da)
     throw Error("collect: the dataset's obs/act dims do not match family " + config.family);
   RoundBuffers b(n, h, ds, da);
-  nn::ApbPolicyCache cache = policy.MakeCache(n);
+  nn::RowMatrix actions(n, da);  // (num_envs x act_dim)
+  std::vector<Rng> rngs;
+  for (int e = 0; e < n; ++e) rngs.emplace_back(config.seed, kCollectActionStream + e);
   CollectStats stats;
   double return_sum = 0.0;
   int64_t left = config.transitions;
   while (left > 0) {
-    RunRound(policy, h, sim, cache, b);
+    RunRound(actor, h, sim, rngs, actions, b);
     for (int e = 0; e < n && left > 0; ++e) {
       const int64_t rows = std::min<int64_t>(b.length[e], left);
       const size_t r0 = size_t(e) * h, last = r0 + rows - 1;
       if (rows == b.length[e]) {
-        ++stats.complete_episodes;
+        const bool first = stats.complete_episodes++ == 0;
+        stats.min_return = first ? b.ret[e] : std::min(stats.min_return, b.ret[e]);
+        stats.max_return = first ? b.ret[e] : std::max(stats.max_return, b.ret[e]);
         return_sum += b.ret[e];
       } else if (!b.terminal[last]) {
         b.timeout[last] = 1;  // cut by the budget
@@ -125,18 +129,7 @@ std::unique_ptr<nn::ApbPolicy> ExtractTask(const nn::ApbPolicy& policy, int task
   c.num_tasks = 1;
   c.shared_backbone = true;
   auto one = std::make_unique<nn::ApbPolicy>(c);
-  nn::ParamSet& dst = one->params();
-  const nn::ParamSet& src = policy.params();
-  for (size_t i = 0; i < dst.tensors().size(); ++i) {
-    const nn::TensorInfo& d = dst.tensors()[i];
-    const int s = src.FindTensor(d.name);
-    APB_CHECK(s >= 0);
-    const nn::TensorInfo& si = src.tensors()[s];
-    // shared tensors are copied whole, stacked (num_tasks x ...) ones by task block
-    const int64_t offset = si.size == d.size ? 0 : task * d.size;
-    APB_CHECK(si.size == d.size || si.size == d.size * num_tasks);
-    std::copy_n(src.Value(s) + offset, d.size, dst.Value(static_cast<int>(i)));
-  }
+  CopyTaskBlock(policy.params(), task, num_tasks, &one->params());
   return one;
 }
 

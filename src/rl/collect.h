@@ -1,4 +1,4 @@
-// Producing datasets: `Collect` rolls a deterministic one-task policy out on a BatchSim
+// Producing datasets: `Collect` rolls a one-task actor (rl/collect_actor.h) out on a BatchSim
 // (num_envs episodes at once) and writes whole episodes, env by env, so every episode is
 // contiguous in the file; `TransitionDumper` appends every transition an off-policy loop
 // collects, one dataset file per learner.
@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "nn/apb_policy.h"
+#include "rl/collect_actor.h"
 #include "rl/off_policy_loop.h"
 #include "sim/batch_sim.h"
 #include "storage/dataset.h"
@@ -26,22 +27,27 @@ struct CollectConfig {
   int64_t transitions = 100000;  // exactly this many rows are written
   int horizon = 0;               // episode length cap, 1..family horizon; 0: the family's
   int num_envs = 16;
-  uint64_t seed = 0;             // environment e draws from Rng(seed, e)
+  uint64_t seed = 0;             // environment e draws from Rng(seed, e), its actions from
+                                 // Rng(seed, kCollectActionStream + e)
   int num_threads = 0;           // 0: oneTBB's default
   std::string policy_source;     // recorded in the file
+  bool never_terminate = false;  // episodes run to the horizon (sim/task_family.h)
 
   void Validate() const;  // throws apb::Error naming the flag
 };
+
+inline constexpr uint64_t kCollectActionStream = 0xac7'0000'0000ULL;
 
 struct CollectStats {
   int64_t episodes = 0;             // episodes written (the last may be cut)
   int64_t complete_episodes = 0;    // ended by termination or the horizon
   double mean_return = 0.0;         // over complete episodes
+  double min_return = 0.0, max_return = 0.0;  // over complete episodes
 };
 
-// Rolls `policy` (num_tasks == 1) out and writes config.transitions transitions to `out`.
-// An episode cut by the transition budget ends with timeouts = 1.
-CollectStats Collect(const nn::ApbPolicy& policy, const CollectConfig& config,
+// Rolls `actor` out and writes config.transitions transitions to `out`. An episode cut by the
+// transition budget ends with timeouts = 1.
+CollectStats Collect(CollectActor& actor, const CollectConfig& config,
                      storage::DatasetWriter* out);
 
 // A one-task copy of task `task` of a (possibly multi-task) policy.

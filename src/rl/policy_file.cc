@@ -35,15 +35,17 @@ std::vector<T> Split(const std::string& text, const h5::File& f, const std::stri
   return out;
 }
 
+void CheckWithin(const h5::File& f, int64_t v, int64_t hi, const char* attr) {
+  if (v < 1 || v > hi)
+    f.Fail("/", std::string("attribute '") + attr + "' = " + std::to_string(v) +
+                    " is outside 1.." + std::to_string(hi));
+}
+
 // Sizes read from the file, checked before a policy of that size is allocated: each within
 // limits, and all parameters (stored as float32) no more than the file can hold.
 void CheckSizes(const h5::File& f, const PolicyInfo& info) {
   const nn::ApbPolicyConfig& c = info.config;
-  auto within = [&](int64_t v, int64_t hi, const char* attr) {
-    if (v < 1 || v > hi)
-      f.Fail("/", std::string("attribute '") + attr + "' = " + std::to_string(v) +
-                      " is outside 1.." + std::to_string(hi));
-  };
+  auto within = [&](int64_t v, int64_t hi, const char* attr) { CheckWithin(f, v, hi, attr); };
   within(c.num_tasks, kMaxPolicyTasks, "policy_num_tasks");
   within(c.obs_dim, kMaxPolicyWidth, "policy_obs_dim");
   within(c.act_dim, kMaxPolicyWidth, "policy_act_dim");
@@ -67,6 +69,29 @@ void CheckSizes(const h5::File& f, const PolicyInfo& info) {
   H5Fget_filesize(f.id(), &file_size);
   if (4 * params > file_size)
     f.Fail("/", "the configuration needs " + std::to_string(static_cast<double>(params)) +
+                    " parameters, more than the file's " + std::to_string(file_size) +
+                    " bytes can hold (corrupt attributes)");
+}
+
+// The same for a learner's actor, an MLP obs -> hidden -> [mean | log_std] per task.
+void CheckLearnerSizes(const h5::File& f, const LearnerPolicyInfo& info) {
+  auto within = [&](int64_t v, int64_t hi, const char* attr) { CheckWithin(f, v, hi, attr); };
+  within(info.obs_dim, kMaxPolicyWidth, "policy_obs_dim");
+  within(info.act_dim, kMaxPolicyWidth, "policy_act_dim");
+  within(static_cast<int64_t>(info.hidden.size()), kMaxPolicyLayers, "policy_hidden (layers)");
+  for (int64_t h : info.hidden) within(h, kMaxPolicyWidth, "policy_hidden");
+  if (info.params.size() != static_cast<size_t>(info.num_tasks))
+    f.Fail("/", "attribute 'task_params' has " + std::to_string(info.params.size()) +
+                    " values for " + std::to_string(info.num_tasks) + " tasks");
+  std::vector<int64_t> dims = {info.obs_dim};
+  dims.insert(dims.end(), info.hidden.begin(), info.hidden.end());
+  dims.push_back(2 * info.act_dim);
+  long double params = 0;
+  for (size_t l = 0; l + 1 < dims.size(); ++l) params += (dims[l] + 1.0L) * dims[l + 1];
+  hsize_t file_size = 0;
+  H5Fget_filesize(f.id(), &file_size);
+  if (4 * params * info.num_tasks > file_size)
+    f.Fail("/", "the actor needs " + std::to_string(static_cast<double>(params * info.num_tasks)) +
                     " parameters, more than the file's " + std::to_string(file_size) +
                     " bytes can hold (corrupt attributes)");
 }
@@ -109,6 +134,43 @@ void SaveLearnerPolicy(const std::string& path, const nn::ParamSet& actor,
     f.WriteAttribute("/", "task_params", Join(info.params));
     f.Close();
   });
+}
+
+LearnerPolicyInfo ReadLearnerPolicyInfo(const std::string& path) {
+  const h5::File f = h5::File::OpenReadOnly(path);
+  if (H5Aexists(f.id(), "policy_kind") <= 0)
+    f.Fail("/", "no attribute 'policy_kind': not a learner's policy file (apb sac), perhaps an "
+                "APB/TD3 actor");
+  LearnerPolicyInfo info;
+  info.kind = f.ReadStringAttribute("/", "policy_kind");
+  const int64_t tasks = f.ReadIntAttribute("/", "policy_num_tasks");
+  info.obs_dim = f.ReadIntAttribute("/", "policy_obs_dim");
+  info.act_dim = f.ReadIntAttribute("/", "policy_act_dim");
+  info.hidden = Split<int64_t>(f.ReadStringAttribute("/", "policy_hidden"), f, "policy_hidden");
+  info.family = f.ReadStringAttribute("/", "task_family");
+  info.params = Split<double>(f.ReadStringAttribute("/", "task_params"), f, "task_params");
+  CheckWithin(f, tasks, kMaxPolicyTasks, "policy_num_tasks");
+  info.num_tasks = static_cast<int>(tasks);
+  CheckLearnerSizes(f, info);
+  return info;
+}
+
+bool IsLearnerPolicyFile(const std::string& path) {
+  const h5::File f = h5::File::OpenReadOnly(path);
+  return H5Aexists(f.id(), "policy_kind") > 0;
+}
+
+void CopyTaskBlock(const nn::ParamSet& src, int task, int num_tasks, nn::ParamSet* dst) {
+  APB_CHECK(task >= 0 && task < num_tasks);
+  for (size_t i = 0; i < dst->tensors().size(); ++i) {
+    const nn::TensorInfo& d = dst->tensors()[i];
+    const int s = src.FindTensor(d.name);
+    APB_CHECK(s >= 0);
+    const nn::TensorInfo& si = src.tensors()[s];
+    const int64_t offset = si.size == d.size ? 0 : task * d.size;
+    APB_CHECK(si.size == d.size || si.size == d.size * num_tasks);
+    std::copy_n(src.Value(s) + offset, d.size, dst->Value(static_cast<int>(i)));
+  }
 }
 
 LoadedPolicy LoadPolicy(const std::string& path) {

@@ -36,6 +36,17 @@ struct LearnerPolicyInfo {
 };
 void SaveLearnerPolicy(const std::string& path, const nn::ParamSet& actor,
                        const LearnerPolicyInfo& info);
+// The attributes of such a file, sizes checked against the limits below and the file's size;
+// throws apb::Error naming the file if it has no policy_kind (an APB/TD3 actor's file) or a
+// bad attribute.
+LearnerPolicyInfo ReadLearnerPolicyInfo(const std::string& path);
+// Whether `path` is such a file (it has a policy_kind); throws naming it if it cannot be opened.
+bool IsLearnerPolicyFile(const std::string& path);
+
+// Copies task `task`'s block of every tensor of `src` (a ParamSet of num_tasks tasks) into the
+// tensor of the same name of `dst` (one task): stacked (num_tasks x ...) tensors by task block,
+// tensors of dst's size (shared ones) whole.
+void CopyTaskBlock(const nn::ParamSet& src, int task, int num_tasks, nn::ParamSet* dst);
 
 struct LoadedPolicy {
   PolicyInfo info;

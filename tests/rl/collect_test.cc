@@ -1,8 +1,11 @@
 // Collecting datasets: exact budget, contiguous episodes capped at the horizon, one result on
-// any thread count, one-task extraction, and dumping a TD3 run's transitions per learner.
+// any thread count, one-task extraction, SAC policy files (sampled and deterministic actions),
+// action noise, and dumping a TD3 run's transitions per learner.
 #include "rl/collect.h"
 
+#include "rl/algos/sac.h"
 #include "rl/algos/td3_learner.h"
+#include "rl/collect_actor.h"
 
 #include <cstring>
 #include <filesystem>
@@ -38,7 +41,8 @@ storage::Dataset CollectPointReach(const std::string& path, int threads, int64_t
   storage::DatasetInfo info{"point-reach", 0.5, 9, "random", h, APB_VERSION,
                             probe.obs_dim(), probe.act_dim()};
   auto w = storage::DatasetWriter::Create(path, info);
-  Collect(*policy, c, w.get());
+  ApbCollectActor actor(std::move(policy), 0.0);
+  Collect(actor, c, w.get());
   w->Close();
   return storage::ReadDataset(path);
 }
@@ -77,8 +81,9 @@ TEST(CollectTest, HorizonBeyondTheFamilysIsRejected) {
   storage::DatasetInfo info{"point-reach", 0.0, 0, "random", 1000, APB_VERSION,
                             probe.obs_dim(), probe.act_dim()};
   auto w = storage::DatasetWriter::Create(Path("bad_h.h5"), info);
+  ApbCollectActor actor(std::move(policy), 0.0);
   try {
-    Collect(*policy, {"point-reach", 0.0, 10, 1000, 2, 0, 1, ""}, w.get());
+    Collect(actor, {"point-reach", 0.0, 10, 1000, 2, 0, 1, ""}, w.get());
     FAIL() << "no error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("--horizon"), std::string::npos);
