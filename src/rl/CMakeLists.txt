@@ -25,6 +25,7 @@ add_library(apb_rl STATIC
   algos/td3_learner.cc
   algos/sac.cc
   algos/sac_parts.cc
+  algos/meta_dt_data.cc
   algos/pearl.cc
   algos/pearl_loop.cc
   algos/pearl_loop_checkpoint.cc

@@ -1,5 +1,6 @@
-// apb meta-dt: Meta-DT's offline stages on a directory of per-task datasets (one `apb collect`
-// HDF5 file per training task, read in file-name order; docs/meta_dt.md), one run per stage:
+// apb meta-dt: Meta-DT's offline stages on a directory of per-task datasets (one HDF5 file per
+// training task, read in file-name order; docs/meta_dt.md), one run per stage. Stage 0, the
+// datasets, is `apb meta-dt collect --preset P --out D` (cmd_meta_dt_collect.cc: D/data).
 //   apb meta-dt world-model --data DIR --preset P --out WM      stage 1 -> WM/world_model.h5
 //   apb meta-dt train --data DIR --world-model WM/world_model.h5 --preset P --out DT
 //                                                               stage 2 -> DT/policy.h5
@@ -35,6 +36,13 @@
 #include "tool/run_output.h"
 
 namespace apb::tool {
+
+std::string MetaDtPresetPath(const std::string& name) {
+  const bool path = name.find('/') != std::string::npos ||
+                    (name.size() > 5 && name.ends_with(".toml"));
+  return name.empty() || path ? name : sim::DataDir() + "/presets/meta_dt/" + name + ".toml";
+}
+
 namespace {
 
 struct MetaDtFlags {
@@ -44,12 +52,6 @@ struct MetaDtFlags {
   int threads = 0;
   RunFlags run;
 };
-
-std::string PresetPath(const std::string& name) {
-  const bool path = name.find('/') != std::string::npos ||
-                    (name.size() > 5 && name.ends_with(".toml"));
-  return name.empty() || path ? name : sim::DataDir() + "/presets/meta_dt/" + name + ".toml";
-}
 
 std::string Absolute(const std::string& p) {
   return p.empty() ? p : std::filesystem::absolute(p).lexically_normal().string();
@@ -79,9 +81,9 @@ std::vector<storage::Dataset> ReadTaskDatasets(const std::string& dir) {
 rl::MetaDtRunConfig ResolveConfig(const MetaDtFlags& f, const CLI::App* cmd, bool train) {
   rl::MetaDtRunConfig c;
   {
-    Preset preset = Preset::LoadWithOverrides(PresetPath(f.preset), f.run.sets, "meta_dt");
+    Preset preset = Preset::LoadWithOverrides(MetaDtPresetPath(f.preset), f.run.sets, "meta_dt");
     ApplyPreset(preset, &c, "meta_dt");
-    preset.CheckAllKeysUsed();
+    preset.CheckAllKeysUsed({"collect"});  // stage 0's
   }
   auto given = [&](const char* flag) {  // --world-model is stage 2's alone
     const CLI::Option* o = cmd->get_option_no_throw(flag);
@@ -166,9 +168,9 @@ void RunTest(const TestFlags& f) {
   if (f.family.empty()) throw Error("meta-dt test: --family F is required (with --param P)");
   rl::MetaDtRunConfig c;
   {
-    Preset preset = Preset::LoadWithOverrides(PresetPath(f.preset), f.sets, "meta_dt");
+    Preset preset = Preset::LoadWithOverrides(MetaDtPresetPath(f.preset), f.sets, "meta_dt");
     ApplyPreset(preset, &c, "meta_dt");
-    preset.CheckAllKeysUsed();
+    preset.CheckAllKeysUsed({"collect"});  // stage 0's
   }
   std::optional<tbb::global_control> thread_limit;
   if (f.threads > 0) thread_limit.emplace(tbb::global_control::max_allowed_parallelism, f.threads);
@@ -220,8 +222,10 @@ void AddStageFlags(CLI::App* cmd, MetaDtFlags* f) {
 }  // namespace
 
 void RegisterMetaDt(CLI::App& app) {
-  CLI::App* top = app.add_subcommand("meta-dt", "Meta-DT offline stages: world-model, train");
+  CLI::App* top =
+      app.add_subcommand("meta-dt", "Meta-DT's stages: collect, world-model, train, test");
   top->require_subcommand(1);
+  RegisterMetaDtCollect(*top);
   auto wm = std::make_shared<MetaDtFlags>();
   CLI::App* stage1 = top->add_subcommand("world-model", "stage 1: the context encoder + decoder");
   AddStageFlags(stage1, wm.get());

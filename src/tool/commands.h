@@ -1,6 +1,8 @@
 // Subcommands of the `apb` tool. Each lives in its own cmd_<name>.cc and adds itself to the app.
 #pragma once
 
+#include <string>
+
 #include <CLI/CLI.hpp>
 
 namespace apb::tool {
@@ -19,5 +21,8 @@ void RegisterVaribad(CLI::App& app);  // apb varibad
 void RegisterPearl(CLI::App& app);    // apb pearl
 void RegisterMaml(CLI::App& app);     // apb maml
 void RegisterMetaDt(CLI::App& app);   // apb meta-dt
+void RegisterMetaDtCollect(CLI::App& meta_dt);  // apb meta-dt collect (stage 0)
+// A Meta-DT preset: a bundled name (data/presets/meta_dt/NAME.toml) or a file path.
+std::string MetaDtPresetPath(const std::string& name);
 
 }  // namespace apb::tool

@@ -25,4 +25,6 @@ foreach(variant maml cavia)
 endforeach()
 add_test(NAME tool_meta_dt_resume_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/meta_dt_resume_test.sh $<TARGET_FILE:apb>)
+add_test(NAME tool_meta_dt_collect_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/meta_dt_collect_test.sh $<TARGET_FILE:apb>)
 apb_add_test(tool_meta_dt_preset_test SOURCES meta_dt_preset_test.cc LIBS apb_tool)

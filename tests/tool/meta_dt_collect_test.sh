@@ -1,0 +1,95 @@
+#!/usr/bin/env bash
+# apb meta-dt collect (stage 0) on the tiny test preset: a SAC per point-reach goal, each goal's
+# medium dataset, read by stages 1 and 2; a run SIGKILLed during its SAC stage and continued
+# with --resume (at 1 thread), and runs whose datasets were lost or half-written, end with the
+# datasets of the run never stopped (at 2 threads); bad input is refused by name.
+#   meta_dt_collect_test.sh PATH_TO_APB
+set -euo pipefail
+apb="$1"
+here="$(cd "$(dirname "$0")" && pwd)"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+source "$(dirname "$0")/../shell_lib.sh"
+
+# long enough a SAC stage (3000 steps, evaluations every 150) to be killed during it
+stage0=(meta-dt collect --preset test-point-reach --sac-steps 3000 --checkpoint-every 300)
+
+"$apb" "${stage0[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1 || {
+  cat "$work/full.log"; fail "stage 0"; }
+[[ -f "$work/full/sac/policies/step-0.h5" && -f "$work/full/sac/policies/step-3000.h5" ]] ||
+  fail "no policy file at every evaluation"
+[[ $(wc -l < "$work/full/medium.csv") == 3 ]] || fail "medium.csv does not hold 2 tasks"
+/usr/bin/python3 - "$work/full" <<'PY' || fail "the datasets are not what the preset asks for"
+import csv, sys
+import h5py, numpy as np
+d = sys.argv[1]
+rows = list(csv.DictReader(open(f"{d}/medium.csv")))
+for k, row in enumerate(rows):
+    f = h5py.File(f"{d}/data/task-{k:03d}.h5", "r")
+    assert f["rewards"].shape == (180,), f["rewards"].shape     # 6 episodes x 30 steps
+    assert not f["terminals"][()].any()                          # episodes never terminate
+    assert list(f["episode_starts"][()]) == list(range(0, 180, 30))
+    assert float(f.attrs["task_param"]) == float(row["param"])
+    source = f.attrs["policy_source"]
+    source = source.decode() if isinstance(source, bytes) else source
+    assert f"step-{row['checkpoint_step']}.h5" in source and "sampled" in source, source
+    returns = f["rewards"][()].reshape(6, 30).sum(axis=1)
+    assert abs(returns.mean() - float(row["data_mean_return"])) < 1e-3 * max(1, abs(returns.mean()))
+    # the chosen checkpoint is the one nearest halfway from the first to the final return
+    curve = list(csv.DictReader(open(f"{d}/sac/curve.csv")))
+    evals = [(int(r["step"]), float(r["return"])) for r in curve if int(r["learner"]) == k]
+    first, final = evals[0][1], evals[-1][1]
+    target = first + 0.5 * (final - first)
+    best = min(evals, key=lambda e: (abs(e[1] - target), e[0]))
+    assert best[0] == int(row["checkpoint_step"]), (best, row)
+PY
+
+# stages 1 and 2 read the datasets
+mdt=(--preset test-point-reach --data "$work/full/data" --threads 2)
+"$apb" meta-dt world-model "${mdt[@]}" --updates 200 --eval-every 100 --out "$work/wm" \
+  > "$work/wm.log" 2>&1 || { cat "$work/wm.log"; fail "stage 1 on stage 0's datasets"; }
+"$apb" meta-dt train "${mdt[@]}" --world-model "$work/wm/world_model.h5" --updates 50 \
+  --eval-every 25 --out "$work/dt" > "$work/dt.log" 2>&1 || {
+  cat "$work/dt.log"; fail "stage 2 on stage 0's datasets"; }
+
+same_data() {  # same_data DIR: DIR/data holds the uninterrupted run's datasets
+  for k in 000 001; do
+    /usr/bin/python3 "$here/same_h5_datasets.py" "$work/full/data/task-$k.h5" "$1/data/task-$k.h5" ||
+      fail "$1/data/task-$k.h5 differs from the uninterrupted run's"
+  done
+  cmp "$work/full/medium.csv" "$1/medium.csv" || fail "$1/medium.csv differs"
+}
+
+# SIGKILL once the SAC stage has written a checkpoint, then --resume at 1 thread
+"$apb" "${stage0[@]}" --threads 2 --out "$work/a" > "$work/a.log" 2>&1 &
+pid=$!
+for _ in $(seq 1500); do
+  [[ -f "$work/a/sac/checkpoint.h5" ]] && break
+  sleep 0.01
+done
+kill -KILL "$pid" 2>/dev/null || true
+wait "$pid" 2>/dev/null || true
+[[ -f "$work/a/sac/checkpoint.h5" ]] || { cat "$work/a.log"; fail "no SAC checkpoint was written"; }
+[[ ! -f "$work/a/sac/finished.txt" ]] || fail "the run finished before it could be killed"
+"$apb" meta-dt --resume "$work/a" --threads 1 > "$work/a.resumed.log" 2>&1 || {
+  cat "$work/a.resumed.log"; fail "resume of stage 0"; }
+grep -q "resumed from" "$work/a.resumed.log" || fail "the SAC stage did not resume from its checkpoint"
+same_data "$work/a"
+
+# a run stopped while writing its datasets: one lost, one half-written (a .partial file)
+rm "$work/a/data/task-001.h5" "$work/a/medium.csv"
+echo "half" > "$work/a/data/task-001.h5.partial"
+"$apb" meta-dt --resume "$work/a" > "$work/a.resumed2.log" 2>&1 || {
+  cat "$work/a.resumed2.log"; fail "resume of the datasets"; }
+grep -q "the SAC stage is done" "$work/a.resumed2.log" || fail "the finished SAC stage ran again"
+[[ ! -e "$work/a/data/task-001.h5.partial" ]] || fail "the partial dataset was left behind"
+same_data "$work/a"
+
+# refusals, each naming what is wrong
+expect_refusal "already holds a run" "$apb" "${stage0[@]}" --out "$work/full"
+expect_refusal "differ from the run's" "$apb" meta-dt --resume "$work/a" --sac-steps 3000 \
+  --set seed=4
+expect_refusal "not a meta-dt collect run" "$apb" meta-dt collect --preset test-point-reach \
+  --resume "$work/wm"
+expect_refusal "collect.episodes" "$apb" "${stage0[@]}" --set episodes=0 --out "$work/x"
+echo "meta_dt_collect_test: passed"
