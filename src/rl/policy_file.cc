@@ -41,30 +41,33 @@ void CheckWithin(const h5::File& f, int64_t v, int64_t hi, const char* attr) {
                     " is outside 1.." + std::to_string(hi));
 }
 
-// Sizes read from the file, checked before a policy of that size is allocated: each within
-// limits, and all parameters (stored as float32) no more than the file can hold.
-void CheckSizes(const h5::File& f, const PolicyInfo& info) {
-  const nn::ApbPolicyConfig& c = info.config;
-  auto within = [&](int64_t v, int64_t hi, const char* attr) { CheckWithin(f, v, hi, attr); };
-  within(c.num_tasks, kMaxPolicyTasks, "policy_num_tasks");
-  within(c.obs_dim, kMaxPolicyWidth, "policy_obs_dim");
-  within(c.act_dim, kMaxPolicyWidth, "policy_act_dim");
-  within(static_cast<int64_t>(c.hidden.size()), kMaxPolicyLayers, "policy_hidden (layers)");
-  for (int64_t h : c.hidden) within(h, kMaxPolicyWidth, "policy_hidden");
-  if (info.params.size() != static_cast<size_t>(c.num_tasks))
-    f.Fail("/", "attribute 'task_params' has " + std::to_string(info.params.size()) +
-                    " values for " + std::to_string(c.num_tasks) + " tasks");
-  for (double p : info.params)
+// The sizes and task parameters a policy file declares, each within the limits.
+void CheckDeclared(const h5::File& f, int64_t num_tasks, int64_t obs_dim, int64_t act_dim,
+                   const std::vector<int64_t>& hidden, const std::vector<double>& params) {
+  CheckWithin(f, num_tasks, kMaxPolicyTasks, "policy_num_tasks");
+  CheckWithin(f, obs_dim, kMaxPolicyWidth, "policy_obs_dim");
+  CheckWithin(f, act_dim, kMaxPolicyWidth, "policy_act_dim");
+  CheckWithin(f, static_cast<int64_t>(hidden.size()), kMaxPolicyLayers, "policy_hidden (layers)");
+  for (int64_t h : hidden) CheckWithin(f, h, kMaxPolicyWidth, "policy_hidden");
+  if (params.size() != static_cast<size_t>(num_tasks))
+    f.Fail("/", "attribute 'task_params' has " + std::to_string(params.size()) +
+                    " values for " + std::to_string(num_tasks) + " tasks");
+  for (double p : params)
     if (!std::isfinite(p)) f.Fail("/", "attribute 'task_params' holds a non-finite value");
-  std::vector<int64_t> dims = {c.obs_dim};
-  dims.insert(dims.end(), c.hidden.begin(), c.hidden.end());
-  dims.push_back(c.act_dim);
-  long double backbone = 0;
-  for (size_t l = 0; l + 1 < dims.size(); ++l) backbone += (dims[l] + 1.0L) * dims[l + 1];
-  const long double tasks = c.num_tasks;
-  const long double params =
-      backbone * (c.shared_backbone ? 1 : tasks) +
-      tasks * ((c.obs_dim + 1.0L) * c.obs_dim + (c.act_dim + 1.0L) * c.act_dim);
+}
+
+// Weights and biases of an MLP in -> hidden -> out.
+long double MlpParams(int64_t in, const std::vector<int64_t>& hidden, int64_t out) {
+  std::vector<int64_t> dims = {in};
+  dims.insert(dims.end(), hidden.begin(), hidden.end());
+  dims.push_back(out);
+  long double n = 0;
+  for (size_t l = 0; l + 1 < dims.size(); ++l) n += (dims[l] + 1.0L) * dims[l + 1];
+  return n;
+}
+
+// All parameters (stored as float32) no more than the file can hold.
+void CheckFits(const h5::File& f, long double params) {
   hsize_t file_size = 0;
   H5Fget_filesize(f.id(), &file_size);
   if (4 * params > file_size)
@@ -73,27 +76,19 @@ void CheckSizes(const h5::File& f, const PolicyInfo& info) {
                     " bytes can hold (corrupt attributes)");
 }
 
+// Sizes read from the file, checked before a policy of that size is allocated.
+void CheckSizes(const h5::File& f, const PolicyInfo& info) {
+  const nn::ApbPolicyConfig& c = info.config;
+  CheckDeclared(f, c.num_tasks, c.obs_dim, c.act_dim, c.hidden, info.params);
+  const long double tasks = c.num_tasks;
+  CheckFits(f, MlpParams(c.obs_dim, c.hidden, c.act_dim) * (c.shared_backbone ? 1 : tasks) +
+                   tasks * ((c.obs_dim + 1.0L) * c.obs_dim + (c.act_dim + 1.0L) * c.act_dim));
+}
+
 // The same for a learner's actor, an MLP obs -> hidden -> [mean | log_std] per task.
 void CheckLearnerSizes(const h5::File& f, const LearnerPolicyInfo& info) {
-  auto within = [&](int64_t v, int64_t hi, const char* attr) { CheckWithin(f, v, hi, attr); };
-  within(info.obs_dim, kMaxPolicyWidth, "policy_obs_dim");
-  within(info.act_dim, kMaxPolicyWidth, "policy_act_dim");
-  within(static_cast<int64_t>(info.hidden.size()), kMaxPolicyLayers, "policy_hidden (layers)");
-  for (int64_t h : info.hidden) within(h, kMaxPolicyWidth, "policy_hidden");
-  if (info.params.size() != static_cast<size_t>(info.num_tasks))
-    f.Fail("/", "attribute 'task_params' has " + std::to_string(info.params.size()) +
-                    " values for " + std::to_string(info.num_tasks) + " tasks");
-  std::vector<int64_t> dims = {info.obs_dim};
-  dims.insert(dims.end(), info.hidden.begin(), info.hidden.end());
-  dims.push_back(2 * info.act_dim);
-  long double params = 0;
-  for (size_t l = 0; l + 1 < dims.size(); ++l) params += (dims[l] + 1.0L) * dims[l + 1];
-  hsize_t file_size = 0;
-  H5Fget_filesize(f.id(), &file_size);
-  if (4 * params * info.num_tasks > file_size)
-    f.Fail("/", "the actor needs " + std::to_string(static_cast<double>(params * info.num_tasks)) +
-                    " parameters, more than the file's " + std::to_string(file_size) +
-                    " bytes can hold (corrupt attributes)");
+  CheckDeclared(f, info.num_tasks, info.obs_dim, info.act_dim, info.hidden, info.params);
+  CheckFits(f, MlpParams(info.obs_dim, info.hidden, 2 * info.act_dim) * info.num_tasks);
 }
 
 }  // namespace
@@ -149,7 +144,7 @@ LearnerPolicyInfo ReadLearnerPolicyInfo(const std::string& path) {
   info.hidden = Split<int64_t>(f.ReadStringAttribute("/", "policy_hidden"), f, "policy_hidden");
   info.family = f.ReadStringAttribute("/", "task_family");
   info.params = Split<double>(f.ReadStringAttribute("/", "task_params"), f, "task_params");
-  CheckWithin(f, tasks, kMaxPolicyTasks, "policy_num_tasks");
+  CheckWithin(f, tasks, kMaxPolicyTasks, "policy_num_tasks");  // before the narrowing
   info.num_tasks = static_cast<int>(tasks);
   CheckLearnerSizes(f, info);
   return info;

@@ -135,6 +135,11 @@ void BeginFresh(const std::string& dir, bool overwrite) {
 void RunSacStage(const rl::MetaDtDataConfig& c, const DataFlags& f, const std::string& dir) {
   const std::string sac_dir = dir + "/sac", finished = sac_dir + "/finished.txt";
   if (std::filesystem::exists(finished)) {
+    const std::string done = ReadText(finished);
+    if (done != std::to_string(c.sac_steps) + "\n")
+      throw Error("meta-dt collect: the SAC stage in " + sac_dir + " finished after " +
+                  done.substr(0, done.find('\n')) + " steps, not the " +
+                  std::to_string(c.sac_steps) + " asked for (start a new run)");
     std::printf("# %s: the SAC stage is done\n", finished.c_str());
     return;
   }

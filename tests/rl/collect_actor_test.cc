@@ -143,6 +143,15 @@ TEST(CollectActorTest, WrongLearnerFileKindOrFlagIsRefusedByName) {
   SaveLearnerPolicy(Path("vpg.h5"), nn::ParamSet(), {"vpg-gaussian", 1, 4, 2, {8}, "x", {0.0}});
   e = ErrorOf([&] { SacCollectActor(Path("vpg.h5"), 0, true); });
   EXPECT_NE(e.find("'vpg-gaussian'"), std::string::npos) << e;
+  // sizes a file cannot hold are refused before anything is allocated
+  SaveLearnerPolicy(Path("big.h5"), nn::ParamSet(),
+                    {"sac-tanh-gaussian", 2, 4, 2, {4000, 4000}, "point-reach", {0.0, 1.0}});
+  e = ErrorOf([&] { SacCollectActor(Path("big.h5"), 0, true); });
+  EXPECT_NE(e.find("more than the file's"), std::string::npos) << e;
+  SaveLearnerPolicy(Path("params.h5"), nn::ParamSet(),
+                    {"sac-tanh-gaussian", 2, 4, 2, {8}, "point-reach", {0.0}});
+  e = ErrorOf([&] { SacCollectActor(Path("params.h5"), 0, true); });
+  EXPECT_NE(e.find("task_params"), std::string::npos) << e;
 }
 
 }  // namespace

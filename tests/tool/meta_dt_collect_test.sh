@@ -61,15 +61,8 @@ same_data() {  # same_data DIR: DIR/data holds the uninterrupted run's datasets
 }
 
 # SIGKILL once the SAC stage has written a checkpoint, then --resume at 1 thread
-"$apb" "${stage0[@]}" --threads 2 --out "$work/a" > "$work/a.log" 2>&1 &
-pid=$!
-for _ in $(seq 1500); do
-  [[ -f "$work/a/sac/checkpoint.h5" ]] && break
-  sleep 0.01
-done
-kill -KILL "$pid" 2>/dev/null || true
-wait "$pid" 2>/dev/null || true
-[[ -f "$work/a/sac/checkpoint.h5" ]] || { cat "$work/a.log"; fail "no SAC checkpoint was written"; }
+kill_once_exists "$work/a/sac/checkpoint.h5" "$work/a.log" \
+  "$apb" "${stage0[@]}" --threads 2 --out "$work/a"
 [[ ! -f "$work/a/sac/finished.txt" ]] || fail "the run finished before it could be killed"
 "$apb" meta-dt --resume "$work/a" --threads 1 > "$work/a.resumed.log" 2>&1 || {
   cat "$work/a.resumed.log"; fail "resume of stage 0"; }
@@ -89,6 +82,8 @@ same_data "$work/a"
 expect_refusal "already holds a run" "$apb" "${stage0[@]}" --out "$work/full"
 expect_refusal "differ from the run's" "$apb" meta-dt --resume "$work/a" --sac-steps 3000 \
   --set seed=4
+expect_refusal "finished after 3000 steps, not the 600" "$apb" meta-dt --resume "$work/a" \
+  --sac-steps 600
 expect_refusal "not a meta-dt collect run" "$apb" meta-dt collect --preset test-point-reach \
   --resume "$work/wm"
 expect_refusal "collect.episodes" "$apb" "${stage0[@]}" --set episodes=0 --out "$work/x"
