@@ -19,12 +19,14 @@ add_library(apb_rl STATIC
   policy_file.cc
   adaptation.cc
   collect.cc
+  collect_actor.cc
   behaviour_cloning.cc
   # one file pair per algorithm
   algos/td3.cc
   algos/td3_learner.cc
   algos/sac.cc
   algos/sac_parts.cc
+  algos/meta_dt_data.cc
   algos/pearl.cc
   algos/pearl_loop.cc
   algos/pearl_loop_checkpoint.cc
