@@ -40,15 +40,8 @@ run_stage() {
 
 kill_stage() {  # kill_stage STAGE DIR FULL_DIR [flags...]
   local stage="$1" dir="$2" full="$3"; shift 3
-  "$apb" meta-dt "$stage" "${preset[@]}" "$@" --threads 2 --out "$dir" > "$dir.log" 2>&1 &
-  local pid=$!
-  for _ in $(seq 1000); do
-    [[ -f "$dir/checkpoint.h5" ]] && break
-    sleep 0.01
-  done
-  kill -KILL "$pid" 2>/dev/null || true
-  wait "$pid" 2>/dev/null || true
-  [[ -f "$dir/checkpoint.h5" ]] || { cat "$dir.log"; fail "no checkpoint was written in $dir"; }
+  kill_once_exists "$dir/checkpoint.h5" "$dir.log" \
+    "$apb" meta-dt "$stage" "${preset[@]}" "$@" --threads 2 --out "$dir"
   if cmp -s "$full/curve.csv" "$dir/curve.csv" 2>/dev/null; then
     fail "the run finished before it could be killed; nothing was tested"
   fi
