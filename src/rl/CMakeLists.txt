@@ -14,6 +14,7 @@ add_library(apb_rl STATIC
   off_policy_loop_checkpoint.cc
   rank_checkpoint.cc
   on_policy_loop.cc
+  run_schedule.cc
   test_episodes_file.cc
   offline_loop.cc
   policy_file.cc

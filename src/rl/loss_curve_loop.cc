@@ -1,27 +1,18 @@
 #include "rl/loss_curve_loop.h"
 
-#include <chrono>
 #include <cstdio>
-#include <optional>
-
-#include <oneapi/tbb/global_control.h>
 
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/rate_window.h"
 #include "rl/checkpoint_io.h"
+#include "rl/run_schedule.h"
 
 namespace apb::rl {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
 constexpr const char* kFormat = "apb-loss-curve-checkpoint";
 constexpr int64_t kFormatVersion = 1;
-
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
 
 }  // namespace
 
@@ -42,43 +33,32 @@ LossCurveLoop::~LossCurveLoop() = default;
 void LossCurveLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
                         const std::function<void(const EvalPoint&)>& on_eval,
                         double progress_seconds) {
-  std::optional<tbb::global_control> thread_limit;
-  if (config_.num_threads > 0)
-    thread_limit.emplace(tbb::global_control::max_allowed_parallelism, config_.num_threads);
-  const auto t0 = Clock::now();
-  auto last_report = t0;
-  const int64_t start = updates_;
   RateWindow rates(60.0);
   rates.Add(0.0, {static_cast<double>(updates_)});
-  auto report = [&] {
-    const double rate = rates.Add(Seconds(t0), {static_cast<double>(updates_)})[0];
-    const RunProgress p{updates_,  config_.updates, Seconds(t0), rate, 0.0, rate,
-                        losses_.empty() ? 0.0 : losses_.back(),
-                        curve_.empty() ? nullptr : &curve_.back()};
-    if (on_progress) on_progress(p);
-  };
-  while (updates_ < config_.updates) {
-    losses_.push_back(learner_->Update());
-    ++updates_;
-    if (updates_ % config_.eval_every == 0 || updates_ == config_.updates) {
-      // the mean over the updates since the previous point
-      const int64_t from = curve_.empty() ? 0 : curve_.back().step;
-      double sum = 0;
-      for (int64_t u = from; u < updates_; ++u) sum += losses_[u];
-      curve_.push_back({updates_, {sum / static_cast<double>(updates_ - from)}});
-      if (on_eval) on_eval(curve_.back());
-    }
-    if (checkpoint_every_ > 0 && updates_ % checkpoint_every_ == 0 && checkpoint_hook_)
-      checkpoint_hook_();
-    if (Seconds(last_report) >= progress_seconds) {
-      last_report = Clock::now();
-      report();
-    }
-  }
-  if (checkpoint_every_ > 0 && updates_ > start && updates_ % checkpoint_every_ != 0 &&
-      checkpoint_hook_)
-    checkpoint_hook_();
-  report();
+  RunHooks hooks{
+      .position = [&] { return updates_; },
+      .advance = [&] {
+        losses_.push_back(learner_->Update());
+        ++updates_;
+      },
+      .evaluate = [&] {  // the mean loss over the updates since the previous point
+        const int64_t from = curve_.empty() ? 0 : curve_.back().step;
+        double sum = 0;
+        for (int64_t u = from; u < updates_; ++u) sum += losses_[u];
+        curve_.push_back({updates_, {sum / static_cast<double>(updates_ - from)}});
+        if (on_eval) on_eval(curve_.back());
+      },
+      .checkpoint = checkpoint_hook_,
+      .report = [&](double secs) {
+        const double rate = rates.Add(secs, {static_cast<double>(updates_)})[0];
+        const RunProgress p{updates_, config_.updates, secs, rate, 0.0, rate,
+                            losses_.empty() ? 0.0 : losses_.back(),
+                            curve_.empty() ? nullptr : &curve_.back()};
+        if (on_progress) on_progress(p);
+      }};
+  RunOnSchedule({config_.updates, config_.eval_every, checkpoint_every_, progress_seconds,
+                 config_.num_threads},
+                hooks);
 }
 
 std::string LossCurveLoop::TimingSummary() const {

@@ -2,12 +2,10 @@
 
 #include <chrono>
 #include <cstdio>
-#include <optional>
-
-#include <oneapi/tbb/global_control.h>
 
 #include "common/error.h"
 #include "common/rate_window.h"
+#include "rl/run_schedule.h"
 #include "sim/model.h"
 #include "storage/state_sample.h"
 
@@ -173,46 +171,29 @@ EvalPoint OffPolicyLoop::Evaluate() {
 void OffPolicyLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
                         const std::function<void(const EvalPoint&)>& on_eval,
                         double progress_seconds) {
-  // num_threads bounds the learning as well as the simulator's arena
-  std::optional<tbb::global_control> thread_limit;
-  if (config_.num_threads > 0)
-    thread_limit.emplace(tbb::global_control::max_allowed_parallelism, config_.num_threads);
-  const auto t0 = Clock::now();
-  auto last_report = t0;
-  const int64_t step0 = step_;
   // a block schedule alternates bursts of steps with long update phases (a minute or more at
   // the presets' sizes): over one minute the rates, and so the ETA, would swing between the two
   RateWindow rates(config_.block_episodes > 0 ? 300.0 : 60.0);
   rates.Add(0.0, {static_cast<double>(step_), static_cast<double>(updates_)});
-  auto report = [&] {
-    const double secs = Seconds(t0);
-    const std::vector<double> r =
-        rates.Add(secs, {static_cast<double>(step_), static_cast<double>(updates_)});
-    const RunProgress p{step_, config_.steps, secs, r[0], r[0] * sim_->num_envs(), r[1],
-                        last_loss_, curve_.empty() ? nullptr : &curve_.back()};
-    if (on_progress) on_progress(p);
-  };
-  auto evaluate = [&] {
-    const auto eval_start = Clock::now();
-    curve_.push_back(Evaluate());
-    eval_seconds_ += Seconds(eval_start);
-    if (on_eval) on_eval(curve_.back());
-  };
-  if (step_ == 0) evaluate();
-  while (step_ < config_.steps) {
-    StepOnce();
-    if (step_ % config_.eval_every == 0 || step_ == config_.steps) evaluate();
-    if (checkpoint_every_ > 0 && step_ % checkpoint_every_ == 0 && checkpoint_hook_)
-      checkpoint_hook_();
-    if (Seconds(last_report) >= progress_seconds) {
-      last_report = Clock::now();
-      report();
-    }
-  }
-  // the end state too, so that a finished run can be extended to a larger budget
-  if (checkpoint_every_ > 0 && step_ > step0 && step_ % checkpoint_every_ != 0 && checkpoint_hook_)
-    checkpoint_hook_();
-  report();
+  RunHooks hooks{
+      .position = [&] { return step_; },
+      .advance = [&] { StepOnce(); },
+      .evaluate = [&] {
+        curve_.push_back(Evaluate());
+        if (on_eval) on_eval(curve_.back());
+      },
+      .checkpoint = checkpoint_hook_,
+      .report = [&](double secs) {
+        const std::vector<double> r =
+            rates.Add(secs, {static_cast<double>(step_), static_cast<double>(updates_)});
+        const RunProgress p{step_, config_.steps, secs, r[0], r[0] * sim_->num_envs(), r[1],
+                            last_loss_, curve_.empty() ? nullptr : &curve_.back()};
+        if (on_progress) on_progress(p);
+      },
+      .evaluate_first = step_ == 0};
+  eval_seconds_ += RunOnSchedule({config_.steps, config_.eval_every, checkpoint_every_,
+                                  progress_seconds, config_.num_threads},
+                                 hooks);
 }
 
 void OffPolicyLoop::SavePolicy(const std::string& path) const {

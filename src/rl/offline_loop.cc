@@ -1,28 +1,19 @@
 #include "rl/offline_loop.h"
 
-#include <chrono>
 #include <cstdio>
-#include <optional>
-
-#include <oneapi/tbb/global_control.h>
 
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/rate_window.h"
 #include "rl/checkpoint_io.h"
+#include "rl/run_schedule.h"
 
 namespace apb::rl {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
 constexpr uint64_t kEvalSeedSalt = 0x5eed'e7a1'0000'0003ULL;
 constexpr const char* kFormat = "apb-offline-checkpoint";
 constexpr int64_t kFormatVersion = 1;
-
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
 
 }  // namespace
 
@@ -49,45 +40,31 @@ const std::vector<double>& OfflineLoop::last_episode_returns() const {
 void OfflineLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
                       const std::function<void(const EvalPoint&)>& on_eval,
                       double progress_seconds) {
-  std::optional<tbb::global_control> thread_limit;
-  if (config_.num_threads > 0)
-    thread_limit.emplace(tbb::global_control::max_allowed_parallelism, config_.num_threads);
-  const auto t0 = Clock::now();
-  auto last_report = t0;
-  const int64_t start = updates_;
   RateWindow rates(60.0);
   rates.Add(0.0, {static_cast<double>(updates_)});
-  auto report = [&] {
-    const double secs = Seconds(t0);
-    const double rate = rates.Add(secs, {static_cast<double>(updates_)})[0];
-    const RunProgress p{updates_, config_.updates, secs, rate, 0.0,
-                        rate * static_cast<double>(config_.params.size()),
-                        losses_.empty() ? 0.0 : losses_.back(),
-                        curve_.empty() ? nullptr : &curve_.back()};
-    if (on_progress) on_progress(p);
-  };
-  auto evaluate = [&] {
-    const auto eval_start = Clock::now();
-    curve_.push_back(Evaluate());
-    eval_seconds_ += Seconds(eval_start);
-    if (on_eval) on_eval(curve_.back());
-  };
-  if (updates_ == 0) evaluate();
-  while (updates_ < config_.updates) {
-    losses_.push_back(learner_->Update());
-    ++updates_;
-    if (updates_ % config_.eval_every == 0 || updates_ == config_.updates) evaluate();
-    if (checkpoint_every_ > 0 && updates_ % checkpoint_every_ == 0 && checkpoint_hook_)
-      checkpoint_hook_();
-    if (Seconds(last_report) >= progress_seconds) {
-      last_report = Clock::now();
-      report();
-    }
-  }
-  if (checkpoint_every_ > 0 && updates_ > start && updates_ % checkpoint_every_ != 0 &&
-      checkpoint_hook_)
-    checkpoint_hook_();
-  report();
+  RunHooks hooks{
+      .position = [&] { return updates_; },
+      .advance = [&] {
+        losses_.push_back(learner_->Update());
+        ++updates_;
+      },
+      .evaluate = [&] {
+        curve_.push_back(Evaluate());
+        if (on_eval) on_eval(curve_.back());
+      },
+      .checkpoint = checkpoint_hook_,
+      .report = [&](double secs) {
+        const double rate = rates.Add(secs, {static_cast<double>(updates_)})[0];
+        const RunProgress p{updates_, config_.updates, secs, rate, 0.0,
+                            rate * static_cast<double>(config_.params.size()),
+                            losses_.empty() ? 0.0 : losses_.back(),
+                            curve_.empty() ? nullptr : &curve_.back()};
+        if (on_progress) on_progress(p);
+      },
+      .evaluate_first = updates_ == 0};
+  eval_seconds_ += RunOnSchedule({config_.updates, config_.eval_every, checkpoint_every_,
+                                  progress_seconds, config_.num_threads},
+                                 hooks);
 }
 
 void OfflineLoop::SavePolicy(const std::string& path) const {

@@ -3,11 +3,9 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
-#include <optional>
-
-#include <oneapi/tbb/global_control.h>
 
 #include "common/error.h"
+#include "rl/run_schedule.h"
 #include "rl/test_episodes_file.h"
 #include "sim/model.h"
 
@@ -225,42 +223,26 @@ EvalPoint PearlLoop::Evaluate() {
 void PearlLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
                     const std::function<void(const EvalPoint&)>& on_eval,
                     double progress_seconds) {
-  std::optional<tbb::global_control> thread_limit;
-  if (config_.loop.num_threads > 0)
-    thread_limit.emplace(tbb::global_control::max_allowed_parallelism, config_.loop.num_threads);
-  const auto t0 = Clock::now();
-  auto last_report = t0;
   const int64_t it0 = iteration_, env0 = env_steps_, up0 = updates_;
-  auto report = [&] {
-    const double secs = std::max(Seconds(t0), 1e-9);
-    const RunProgress p{iteration_, config_.loop.iterations, secs,
-                        (iteration_ - it0) / secs, (env_steps_ - env0) / secs,
-                        (updates_ - up0) / secs, last_loss_,
-                        curve_.empty() ? nullptr : &curve_.back()};
-    if (on_progress) on_progress(p);
-  };
-  auto evaluate = [&] {
-    const auto start = Clock::now();
-    curve_.push_back(Evaluate());
-    eval_seconds_ += Seconds(start);
-    if (on_eval) on_eval(curve_.back());
-  };
-  if (iteration_ == 0 && curve_.empty()) evaluate();
-  while (iteration_ < config_.loop.iterations) {
-    Iterate();
-    if (iteration_ % config_.loop.eval_every == 0 || iteration_ == config_.loop.iterations)
-      evaluate();
-    if (checkpoint_every_ > 0 && iteration_ % checkpoint_every_ == 0 && checkpoint_hook_)
-      checkpoint_hook_();
-    if (Seconds(last_report) >= progress_seconds) {
-      last_report = Clock::now();
-      report();
-    }
-  }
-  if (checkpoint_every_ > 0 && iteration_ > it0 && iteration_ % checkpoint_every_ != 0 &&
-      checkpoint_hook_)
-    checkpoint_hook_();
-  report();
+  const PearlLoopConfig& c = config_.loop;
+  RunHooks hooks{
+      .position = [&] { return iteration_; },
+      .advance = [&] { Iterate(); },
+      .evaluate = [&] {
+        curve_.push_back(Evaluate());
+        if (on_eval) on_eval(curve_.back());
+      },
+      .checkpoint = checkpoint_hook_,
+      .report = [&](double seconds) {
+        const double secs = std::max(seconds, 1e-9);
+        const RunProgress p{iteration_, c.iterations, secs, (iteration_ - it0) / secs,
+                            (env_steps_ - env0) / secs, (updates_ - up0) / secs, last_loss_,
+                            curve_.empty() ? nullptr : &curve_.back()};
+        if (on_progress) on_progress(p);
+      },
+      .evaluate_first = iteration_ == 0 && curve_.empty()};
+  eval_seconds_ += RunOnSchedule(
+      {c.iterations, c.eval_every, checkpoint_every_, progress_seconds, c.num_threads}, hooks);
 }
 
 // ---- files ----
