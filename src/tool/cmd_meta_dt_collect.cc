@@ -154,7 +154,10 @@ void RunSacStage(const rl::MetaDtDataConfig& c, const DataFlags& f, const std::s
   } else {
     flags.overwrite = true;  // a fresh run, or one stopped before its first checkpoint
   }
-  RunWithOutput(run, RunOutput::For(sac_dir, "meta-dt collect (sac)", config), flags);
+  RunWithOutput(run,
+                RunOutput::For(sac_dir, "meta-dt collect (sac)", config)
+                    .set_resume_hint("apb meta-dt --resume " + dir),
+                flags);
   storage::WriteTextFileAtomically(finished, std::to_string(loop->step()) + "\n");
 }
 

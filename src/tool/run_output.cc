@@ -76,7 +76,8 @@ void PrintFinalEvaluation(const rl::TrainingRun& run) {
 RunOutput::RunOutput(std::string dir, std::string command, std::string config_toml,
                      std::string identity_toml, std::string policy_file)
     : dir_(std::move(dir)), command_(std::move(command)), toml_(std::move(config_toml)),
-      identity_(std::move(identity_toml)), policy_file_(std::move(policy_file)) {}
+      identity_(std::move(identity_toml)), policy_file_(std::move(policy_file)),
+      resume_hint_("--resume " + dir_) {}
 
 rl::RunDescription RunOutput::description() const {
   const std::string head = "command = \"" + command_ + "\"\n";
@@ -147,9 +148,9 @@ void RunWithOutput(rl::TrainingRun& run, const RunOutput& out, const RunFlags& f
   if (flags.checkpoint_every > 0) {
     run.set_checkpoint_hook(flags.checkpoint_every,
                             [&] { run.SaveCheckpoint(checkpoint, out.description()); });
-    std::printf("# checkpoint every %lld steps to %s (continue a stopped run with --resume %s)\n",
+    std::printf("# checkpoint every %lld steps to %s (continue a stopped run with %s)\n",
                 static_cast<long long>(flags.checkpoint_every), checkpoint.c_str(),
-                out.dir().c_str());
+                out.resume_hint().c_str());
   }
   std::fflush(stdout);
   ProgressLine progress;

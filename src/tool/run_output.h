@@ -38,11 +38,18 @@ class RunOutput {
 
   const std::string& dir() const { return dir_; }
   const std::string& config_toml() const { return toml_; }
+  // How the progress header tells a user to continue a stopped run (default "--resume DIR");
+  // commands whose run is one stage of theirs name their own command.
+  const std::string& resume_hint() const { return resume_hint_; }
+  RunOutput& set_resume_hint(std::string hint) {
+    resume_hint_ = std::move(hint);
+    return *this;
+  }
   std::string checkpoint_path() const { return dir_ + "/checkpoint.h5"; }
   rl::RunDescription description() const;
 
  private:
-  std::string dir_, command_, toml_, identity_, policy_file_;
+  std::string dir_, command_, toml_, identity_, policy_file_, resume_hint_;
 };
 
 // Runs `run` to the end with a progress line and the files above. With flags.resume, first

@@ -64,6 +64,8 @@ same_data() {  # same_data DIR: DIR/data holds the uninterrupted run's datasets
 kill_once_exists "$work/a/sac/checkpoint.h5" "$work/a.log" \
   "$apb" "${stage0[@]}" --threads 2 --out "$work/a"
 [[ ! -f "$work/a/sac/finished.txt" ]] || fail "the run finished before it could be killed"
+grep -qF "continue a stopped run with apb meta-dt --resume $work/a)" "$work/a.log" ||
+  fail "the progress header names another resume command"
 "$apb" meta-dt --resume "$work/a" --threads 1 > "$work/a.resumed.log" 2>&1 || {
   cat "$work/a.resumed.log"; fail "resume of stage 0"; }
 grep -q "resumed from" "$work/a.resumed.log" || fail "the SAC stage did not resume from its checkpoint"
