@@ -8,6 +8,7 @@
 // policy networks; the encoder and normalisers are in the checkpoint), and at the end
 // DIR/adaptation.csv (the test's episodes, rl/test_episodes_file.h) and DIR/eval_episodes.csv
 // (the training tasks' episodes one by one; the curve is their mean).
+#include <cstdio>
 #include <memory>
 #include <string>
 
@@ -37,6 +38,23 @@ std::string PresetPath(const std::string& name) {
   const bool path = name.find('/') != std::string::npos ||
                     (name.size() > 5 && name.ends_with(".toml"));
   return name.empty() || path ? name : sim::DataDir() + "/presets/varibad/" + name + ".toml";
+}
+
+// The last test's episodes, in order, averaged over the test tasks (adaptation.csv has them all).
+void PrintLastTest(const rl::OnPolicyLoop& loop) {
+  if (loop.test_returns().empty()) return;
+  const std::vector<double>& r = loop.test_returns().back();
+  const rl::OnPolicyConfig& c = loop.config();
+  const size_t tasks = c.test_params.size(), episodes = r.size() / tasks;
+  std::printf("test at step %lld on %s, mean over %zu task(s), episodes 1-%zu:",
+              static_cast<long long>(loop.step()),
+              (c.test_family.empty() ? c.family : c.test_family).c_str(), tasks, episodes);
+  for (size_t e = 0; e < episodes; ++e) {
+    double sum = 0.0;
+    for (size_t t = 0; t < tasks; ++t) sum += r[t * episodes + e];
+    std::printf(" %.2f", sum / static_cast<double>(tasks));
+  }
+  std::printf("\n");
 }
 
 void Run(const VaribadFlags& f, CLI::App* cmd) {
@@ -77,6 +95,7 @@ void Run(const VaribadFlags& f, CLI::App* cmd) {
   ValidateFields(config, "apb varibad");
   const std::unique_ptr<rl::OnPolicyLoop> loop = rl::MakeVaribadLoop(config);
   RunWithOutput(*loop, RunOutput::For(RunDirectory(f.out, f.run), "varibad", config), f.run);
+  PrintLastTest(*loop);
 }
 
 }  // namespace

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # apb varibad killed with SIGKILL after a checkpoint and continued with --resume ends with
-# exactly the curve and policy of the same run never stopped, at 2 and at 1 thread (the
-# pattern of resume_test.sh, whose flags apb varibad does not all take).
+# exactly the curve, policy and test (OOD) episodes of the same run never stopped, at 2 and at
+# 1 thread (the pattern of resume_test.sh, whose flags apb varibad does not all take).
 #   varibad_resume_test.sh PATH_TO_APB
 set -euo pipefail
 apb="$1"
@@ -28,6 +28,7 @@ args=(varibad --preset "$work/small.toml" --tasks 3 --checkpoint-every 400 --see
 
 "$apb" "${args[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1 || {
   cat "$work/full.log"; fail "the uninterrupted run failed"; }
+grep -q "^test at step 2000 on point-reach" "$work/full.log" || fail "no test line on the OOD task"
 
 
 same_as_full() {
@@ -36,6 +37,12 @@ same_as_full() {
     diff "$work/full/curve.csv" "$1/curve.csv" | head; fail "curves differ in $1"; }
   cmp "$work/full/policy.h5" "$1/policy.h5" > /dev/null ||
     /usr/bin/python3 "$(dirname "$0")/same_h5_datasets.py" "$work/full/policy.h5" "$1/policy.h5"
+  # the test on the OOD task and the training tasks' episodes, in the files and the last line
+  for f in adaptation.csv eval_episodes.csv; do
+    cmp "$work/full/$f" "$1/$f" || fail "$f differs in $1"
+  done
+  [[ "$(grep '^test at step' "$work/full.log")" == "$(grep '^test at step' "$1.resumed.log")" ]] ||
+    fail "the last test line differs in $1"
 }
 
 start_and_kill "$work/a"
