@@ -154,7 +154,7 @@ void Run(const MetaDtFlags& f, const CLI::App* cmd, bool train) {
 }
 
 struct TestFlags {
-  std::string preset, policy, world_model, family, out;
+  std::string preset, policy, world_model, family, out, prompt_data;
   std::vector<std::string> sets;
   double param = 0.0;
   int episodes = 5, horizon = 0, threads = 0;
@@ -183,19 +183,30 @@ void RunTest(const TestFlags& f) {
                           wm_params.AddGroup("world_model"));
   wm_params.Allocate();
   rl::LoadWorldModel(f.world_model, c.world_model, wm_params);
+  std::optional<storage::Dataset> prompt_data;
+  if (!f.prompt_data.empty()) {
+    prompt_data = storage::ReadDataset(f.prompt_data);
+    if (prompt_data->info.obs_dim != sim.obs_dim() || prompt_data->info.act_dim != sim.act_dim())
+      throw Error("meta-dt test: --prompt-data " + f.prompt_data + " has observation/action "
+                  "widths " + std::to_string(prompt_data->info.obs_dim) + "/" +
+                  std::to_string(prompt_data->info.act_dim) + ", the task " +
+                  std::to_string(sim.obs_dim()) + "/" + std::to_string(sim.act_dim()));
+  }
   // the OOD task has no dataset: the target is the training datasets' best return
   const rl::MetaDtTestConfig config{.episodes = f.episodes,
                                     .horizon = f.horizon,
                                     .target_return = dt.MaxReturn(),
                                     .return_scale = dt.divisor,
                                     .max_timestep = dt.max_timestep,
-                                    .seed = f.seed};
+                                    .seed = f.seed,
+                                    .prompt_data = prompt_data ? &*prompt_data : nullptr};
   const rl::MetaDtTestResult r =
       rl::RunMetaDtTest(*dt.model, wm, dt.state_mean, dt.state_std, config, sim);
   std::filesystem::create_directories(f.out);
   std::string csv = "episode,prompted,return\n";
   for (size_t e = 0; e < r.returns.size(); ++e)
-    csv += std::to_string(e) + "," + (e > 0 && c.transformer.prompt_length > 0 ? "1" : "0") +
+    csv += std::to_string(e) + "," +
+           ((e > 0 || prompt_data) && c.transformer.prompt_length > 0 ? "1" : "0") +
            "," + config_fields::Format(r.returns[e]) + "\n";
   storage::WriteTextFileAtomically(f.out + "/ood_curve.csv", csv);
   storage::WriteDataset(f.out + "/ood_episodes.h5", r.history);
@@ -248,6 +259,9 @@ void RegisterMetaDt(CLI::App& app) {
   stage3->add_option("--param", test->param, "task parameter (the OOD task)");
   stage3->add_option("--episodes", test->episodes, "successive episodes (default 5)");
   stage3->add_option("--horizon", test->horizon, "steps per episode (0: the family's)");
+  stage3->add_option("--prompt-data", test->prompt_data,
+                     "prompt every episode from this dataset (a training task's .h5, as the "
+                     "reference prompts its training tasks) instead of the agent's own episodes");
   stage3->add_option("--seed", test->seed, "environment and prompt seed");
   stage3->add_option("--threads", test->threads, "worker threads (0: all cores)");
   stage3->add_option("--out", test->out, "output directory")->required();

@@ -50,7 +50,8 @@ struct Models {
   }
 };
 
-MetaDtTestResult RunOnce(int threads, uint64_t seed) {
+MetaDtTestResult RunOnce(int threads, uint64_t seed,
+                         const storage::Dataset* prompt_data = nullptr) {
   tbb::global_control ctl(tbb::global_control::max_allowed_parallelism, threads);
   sim::BatchSim sim({.family = "point-reach", .params = {1.0}, .seed = 5});
   Models m(sim.obs_dim(), sim.act_dim());
@@ -61,6 +62,7 @@ MetaDtTestResult RunOnce(int threads, uint64_t seed) {
   config.return_scale = 10;
   config.max_timestep = 30;
   config.seed = seed;
+  config.prompt_data = prompt_data;
   return RunMetaDtTest(m.dt, m.wm, m.mean, m.std, config, sim);
 }
 
@@ -94,6 +96,18 @@ TEST(MetaDtTestStage, SameBitsOnOneAndTwoThreadsAndPromptDrawsFollowTheSeed) {
   EXPECT_TRUE(std::equal(a.history.actions.begin(), a.history.actions.begin() + first,
                          c.history.actions.begin()));
   EXPECT_NE(a.history.actions, c.history.actions);  // the prompted episodes differ
+}
+
+TEST(MetaDtTestStage, APromptDatasetPromptsEveryEpisodeTheFirstIncluded) {
+  const MetaDtTestResult own = RunOnce(2, 1);
+  const storage::Dataset& data = own.history;  // some other episodes of the task's widths
+  const MetaDtTestResult a = RunOnce(1, 1, &data), b = RunOnce(2, 1, &data);
+  EXPECT_TRUE(nn::testing::BitEqual(a.history.actions, b.history.actions));
+  const auto first = [](const MetaDtTestResult& r) {
+    const int64_t n = r.history.episode_starts[1] * r.history.info.act_dim;
+    return std::vector<float>(r.history.actions.begin(), r.history.actions.begin() + n);
+  };
+  EXPECT_NE(first(a), first(own));  // episode 0 is prompted, not zero-shot
 }
 
 // The first action of the zero-shot episode, by hand: z from an all-zero window, one real

@@ -97,18 +97,19 @@ MetaDtTestResult RunMetaDtTest(const nn::DecisionTransformer& dt, const MetaDtWo
   DtBatch seg, prompt, one;
   seg.Resize(1, K, ds, dz, da);
   ContextWindows window;
+  one.Resize(1, K, ds, dz, da);
+  // prompts from a dataset or (self-guided) from the agent's own episodes so far
+  auto sample_prompt = [&](const storage::Dataset& from) {
+    DtSegmentSampler pool({&from}, {.horizon = K, .prompt_length = k, .context_horizon = h,
+                                    .max_timestep = config.max_timestep,
+                                    .return_scale = config.return_scale, .context_dim = dz});
+    pool.SetStateNormalization(state_mean, state_std);
+    AttachContexts(wm, history_cache, pool);
+    pool.SamplePrompts(one, rng, &prompt);
+  };
   for (int ep = 0; ep < config.episodes; ++ep) {
-    const bool prompted = ep > 0 && k > 0;
-    if (prompted) {  // from the agent's own episodes so far (zero-shot before)
-      DtSegmentSampler own({&result.history},
-                           {.horizon = K, .prompt_length = k, .context_horizon = h,
-                            .max_timestep = config.max_timestep,
-                            .return_scale = config.return_scale, .context_dim = dz});
-      own.SetStateNormalization(state_mean, state_std);
-      AttachContexts(wm, history_cache, own);
-      one.Resize(1, K, ds, dz, da);
-      own.SamplePrompts(one, rng, &prompt);
-    }
+    const bool prompted = k > 0 && (ep > 0 || config.prompt_data != nullptr);
+    if (prompted) sample_prompt(config.prompt_data ? *config.prompt_data : result.history);
     const nn::DtSegment prompt_view = prompt.View();
     sim.Reset();
     Episode e;

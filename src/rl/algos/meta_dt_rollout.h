@@ -6,7 +6,9 @@
 // drops by each reward. Episode 0 is zero-shot (no prompt); every later episode is prompted
 // from the agent's own earlier episodes on the task: one of the 3 of highest return at random,
 // its k-step segment drawn with probability proportional to the world model's error there
-// (rl/dt_segments.h's prompt rule, over the agent's own episodes).
+// (rl/dt_segments.h's prompt rule, over the agent's own episodes). With a prompt dataset (a
+// training task's, as the reference prompts its training tasks) every episode, the first
+// included, is prompted from that dataset by the same rule instead.
 #pragma once
 
 #include <cstdint>
@@ -28,6 +30,8 @@ struct MetaDtTestConfig {
   double return_scale = 500;     // the divisor of stage 2
   int64_t max_timestep = 200;    // stage 2's timestep table
   uint64_t seed = 0;             // environment and prompt draws
+  // Prompts from this dataset (of the task's family and widths); null: self-guided.
+  const storage::Dataset* prompt_data = nullptr;
 };
 
 struct MetaDtTestResult {
