@@ -1,5 +1,6 @@
 """The apb command lines of a unit (arguments after the binary; run with the repository root
 as working directory, so paths inside it are written relative to it)."""
+import math
 import os
 
 from .grid import BASELINES, EPISODE_STEPS, METHODS
@@ -109,3 +110,41 @@ def adapt_updates(exp, steps=None):
     a = exp.adapt
     block = int(a["block_episodes"]) * EPISODE_STEPS
     return (int(steps or a["steps"]) // block) * int(a["block_updates"])
+
+
+def meta_dt_collect(unit, settings, work):
+    """Meta-DT's stage 0 at the preset's reduced SAC budget (docs/meta_dt.md)."""
+    return ["meta-dt", "collect", "--preset", rel(unit.preset_file), "--reduced",
+            *settings.train_extra, "--out", rel(work)]
+
+
+def meta_dt_stage(unit, settings, stage, data, world_model, out):
+    """Stage 1 (world-model) or 2 (train) of a Meta-DT unit's seed on the family's datasets."""
+    wm = ["--world-model", rel(world_model)] if stage == "train" else []
+    return ["meta-dt", stage, "--preset", rel(unit.preset_file), "--data", rel(data), *wm,
+            "--seed", str(unit.seed), *settings.train_extra, "--out", rel(out)]
+
+
+def meta_dt_test(unit, settings, world_model, policy, out):
+    """The test stage on the experiment's OOD task: successive episodes of EPISODE_STEPS."""
+    params = unit.experiment.adapt["params"]
+    if len(params) != 1:
+        raise ValueError(f"{unit.id}: apb meta-dt test runs on one task, the preset has {params}")
+    return ["meta-dt", "test", "--preset", rel(unit.preset_file), "--policy", rel(policy),
+            "--world-model", rel(world_model), "--family", unit.experiment.adapt["family"],
+            "--param", repr(float(params[0])), "--episodes", str(settings.meta_dt_episodes),
+            "--horizon", str(EPISODE_STEPS), "--seed", str(unit.seed), "--out", rel(out)]
+
+
+def meta_dt_budget(unit):
+    """(SAC steps per task of stage 0, tasks, transitions per task, world-model updates,
+    transformer updates) of a Meta-DT unit's preset, as apb resolves them."""
+    p = _preset(unit)
+    c, m = p["collect"], p.get("meta_dt", {})
+    tasks = len(c["params"]) if "params" in c else int(c.get("tasks", 45))
+    per_task = int(c.get("episodes", 100)) * int(c.get("horizon", 200))
+    wm = int(m.get("world_model_updates", 0))
+    if wm <= 0:  # the reference's epochs over all tasks' transitions (cmd_meta_dt.cc)
+        batch = int(m.get("world_model", {}).get("batch", 128))
+        wm = math.ceil(float(m.get("world_model_epochs", 601)) * tasks * per_task / batch)
+    return (int(c["reduced_sac_steps"]), tasks, per_task, wm, int(m.get("train_updates", 200000)))

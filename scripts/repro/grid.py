@@ -6,8 +6,11 @@ whose preset has the same [meta_train] section: cheetah-vel and cheetah-dir); pe
 method (APB, APB random init, TD3 from scratch) and exploration protocol, one unit per seed
 group (`--seed G --seeds GROUP_SIZE`, independent streams per group); per experiment the BC
 expert (standard TD3 on the OOD task), APB-BC and the full model; per experiment and Figure 5
-baseline that has a preset (data/presets/<command>/<experiment><suffix>.toml) one unit per seed,
-and a slot for the baselines the grid cannot run yet.
+baseline that has a preset (data/presets/<command>/<experiment><suffix>.toml) one unit per seed;
+per Meta-DT training family (like a backbone, named after the first experiment with that
+[meta_train]) the stage-0 datasets, and per experiment and seed Meta-DT's stages 1, 2 and its
+test on the experiment's OOD task; a slot per experiment for the baselines the grid cannot run
+there yet.
 """
 import dataclasses
 import os
@@ -28,8 +31,10 @@ BASELINES = {  # name -> (label, apb command, preset file suffix)
     "pearl": ("PEARL", "pearl", "-reduced"),
     "varibad": ("VariBAD", "varibad", "-ood"),
 }
-NOT_IN_GRID = ("Meta-DT (`apb meta-dt`, docs/meta_dt.md) has its stages but not the reference's "
-               "stage-0 data (per-task SAC)")
+META_DT = "Meta-DT"
+# the Meta-DT training families that are units: data/presets/meta_dt/<family>.toml, its datasets
+# and models serving every experiment of that [meta_train] (cheetah-vel: cheetah-vel, cheetah-dir)
+META_DT_FAMILIES = ("cheetah-vel", "test-cheetah-vel")
 EPISODE_STEPS = 200  # every family's horizon (apb.md §6)
 
 
@@ -48,6 +53,8 @@ class Settings:
     bc_seeds: int = 10
     bc_extra: tuple = ("--updates", "5000")  # 100 passes over the demonstrations (choice)
     baseline_seeds: int = 3         # per baseline (issue 16-20: at least 3 at reduced budgets)
+    meta_dt_episodes: int = 5       # Meta-DT's test: successive episodes on the OOD task (the
+                                    # reference's 5 per evaluation)
     train_extra: tuple = ()         # flags added to every training run (meta, adapt, expert)
 
 
@@ -70,7 +77,8 @@ class Experiment:
 @dataclasses.dataclass
 class Unit:
     id: str                         # also its folder under results/ and the work dir
-    kind: str                       # meta | adapt | expert | bc | baseline | slot
+    kind: str                       # meta | adapt | expert | bc | baseline | meta-dt-data |
+                                    # meta-dt | slot
     experiment: Experiment
     deps: list
     method: str = ""                # adapt: apb|random|scratch; bc: apb|full
@@ -78,7 +86,9 @@ class Unit:
     seed: int = 0
     backbone: str = ""              # data/backbones/NAME.h5 this unit writes or reads
     expert_file: str = ""
-    preset_file: str = ""           # baseline: its own preset
+    preset_file: str = ""           # baseline, meta-dt(-data): its own preset
+    family: str = ""                # meta-dt(-data): the training family of its datasets
+    detail: str = ""                # slot: what is not in the grid for its experiment
 
 
 def baseline_preset(method, experiment):
@@ -86,6 +96,23 @@ def baseline_preset(method, experiment):
     _, command, suffix = BASELINES[method]
     path = os.path.join(ROOT, "data", "presets", command, experiment + suffix + ".toml")
     return path if os.path.exists(path) else None
+
+
+def meta_dt_preset(family):
+    """data/presets/meta_dt/<family>.toml of a Meta-DT training family in the grid, or None."""
+    path = os.path.join(ROOT, "data", "presets", "meta_dt", family + ".toml")
+    return path if family in META_DT_FAMILIES and os.path.exists(path) else None
+
+
+def left_out(experiments, exp):
+    """What of Figure 5 the grid does not run on `exp` ("" if nothing), by name and reason."""
+    out = [f"{label} (no data/presets/{command}/{exp.name}{suffix}.toml)"
+           for m, (label, command, suffix) in BASELINES.items() if not baseline_preset(m, exp.name)]
+    family = backbone_name(experiments, exp)
+    if not meta_dt_preset(family):
+        out.append(f"{META_DT} (the training family {family} is not among the grid's Meta-DT "
+                   "families: only the cheetah pair's so far)")
+    return "; ".join(out)
 
 
 def load_preset(path):
@@ -116,7 +143,7 @@ def paper_grid():
 
 def test_grid():
     """Two tiny experiments sharing one backbone, for the end-to-end test (seconds per unit)."""
-    s = Settings(seeds=4, group_size=2, meta_tasks=3, baseline_seeds=1,
+    s = Settings(seeds=4, group_size=2, meta_tasks=3, baseline_seeds=1, meta_dt_episodes=3,
                  expert=("--steps", "600", "--start-steps", "200", "--eval-every", "300",
                          "--eval-episodes", "1", "--seed", "7", "--batch", "32"),
                  bc_transitions=400, bc_seeds=2,
@@ -142,7 +169,7 @@ def build(kind="paper", backbones_dir=None):
         family = preset["adapt"]["family"]
         experiments.append(Experiment(name, path, preset, ROBOTS.get(family, family)))
     backbones_dir = backbones_dir or os.path.join(ROOT, "data", "backbones")
-    units, meta_done = [], {}
+    units, meta_done, data_done = [], {}, {}
 
     def meta_unit(exp):
         name = backbone_name(experiments, exp)
@@ -179,7 +206,19 @@ def build(kind="paper", backbones_dir=None):
             for seed in range(1, settings.baseline_seeds + 1 if preset else 1):
                 units.append(Unit(f"{exp.name}/{method}/seed{seed}", "baseline", exp, [],
                                   method, seed=seed, preset_file=preset))
-        units.append(Unit(f"{exp.name}/baselines", "slot", exp, []))
+        family = backbone_name(experiments, exp)
+        preset = meta_dt_preset(family)
+        if preset and family not in data_done:
+            data_done[family] = Unit(f"meta-dt-data/{family}", "meta-dt-data", exp, [],
+                                     preset_file=preset, family=family)
+            units.append(data_done[family])
+        for seed in range(1, settings.baseline_seeds + 1 if preset else 1):
+            units.append(Unit(f"{exp.name}/meta-dt/seed{seed}", "meta-dt", exp,
+                              [data_done[family].id], "meta-dt", seed=seed, preset_file=preset,
+                              family=family))
+        missing = left_out(experiments, exp)
+        if missing:
+            units.append(Unit(f"{exp.name}/baselines", "slot", exp, [], detail=missing))
 
     # cheetah first: one meta-training, both adaptation experiments, BC and the baselines on
     # both; then every other experiment in turn

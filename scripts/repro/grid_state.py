@@ -1,12 +1,12 @@
 """The state of every unit of the grid: done / partial / missing from its files, stale when a
-finished unit's backbone or expert changed since, blocked while a unit it needs is not done or
-its backbone is refused for the experiment's preset."""
+finished unit's backbone, expert, preset or datasets changed since, blocked while a unit it
+needs is not done or its backbone is refused for the experiment's preset, "datasets gone" for a
+finished Meta-DT data unit whose datasets (not committed) are not in its work dir."""
 import os
 
 import numpy as np
 
-from . import backbones, rates, runner, store
-from .grid import NOT_IN_GRID
+from . import backbones, commands, meta_dt, rates, runner, store
 from .machine import cpu_model, gemm_kernel, sha256
 
 
@@ -44,6 +44,9 @@ def stale_check(unit, ctx, hashes):
             return _changed(record, "expert", unit.expert_file, hashes)
         if unit.kind == "baseline":
             return _changed(record, "preset_file", unit.preset_file, hashes)
+        if unit.kind in ("meta-dt-data", "meta-dt"):
+            return meta_dt.stale_reason(ctx, unit, record,
+                                        lambda r, k, p: _changed(r, k, p, hashes))
         reason = None
         if unit.kind == "bc":
             reason = _changed(record, "expert", unit.expert_file, hashes)
@@ -59,20 +62,35 @@ def unit_states(ctx, units, hashes=None):
     states = {}
     for unit in units:
         if unit.kind == "slot":
-            states[unit.id] = store.State("not implemented", NOT_IN_GRID)
+            states[unit.id] = store.State("not implemented", unit.detail)
             continue
-        progress = runner.bc_progress(ctx.settings) if unit.kind == "bc" else store.work_progress
+        progress = {"bc": runner.bc_progress(ctx.settings),
+                    "meta-dt-data": meta_dt.data_progress}.get(unit.kind, store.work_progress)
         s = store.classify(ctx.results_dir(unit), ctx.work_dir(unit),
                            stale_check(unit, ctx, hashes), progress)
+        if unit.kind == "meta-dt-data" and s.state == "done":
+            gone = meta_dt.datasets_gone(ctx, unit, store.read_unit_json(ctx.results_dir(unit)))
+            if gone:
+                s = store.State("datasets gone", f"{gone}: the datasets are not committed; run "
+                                "regenerates them (and replaces its results folder)",
+                                meta_dt.data_progress(ctx.work_dir(unit)))
+        if unit.kind == "meta-dt" and s.state in ("missing", "partial"):
+            s.stages = meta_dt.stage_progress(ctx, unit)
+            if s.state == "missing" and any(s.stages.values()):
+                s = store.State("partial", f"stages 1-2 of seed {unit.seed} in "
+                                f"{commands.rel(meta_dt.stage_dir(ctx, unit, ''))}: " +
+                                ", ".join(f"{k} {v:.0%}" for k, v in s.stages.items()),
+                                stages=s.stages)
         if s.state in ("missing", "partial"):
-            waiting = [d for d in unit.deps if states.get(d, store.State("missing")).state != "done"]
+            waiting = [f"{d} ({states[d].state})" if d in states else d for d in unit.deps
+                       if states.get(d, store.State("missing")).state != "done"]
             refused = (unit.method == "apb" and hashes(unit.backbone) is not None and
                        backbones.check(unit.backbone, unit.experiment, ctx.settings))
             if refused:
-                s = store.State("blocked", "backbone refused: " + refused, s.progress)
+                s = store.State("blocked", "backbone refused: " + refused, s.progress, s.stages)
             elif waiting:
                 s = store.State("blocked", f"needs {', '.join(waiting)}" +
-                                (f"; {s.detail}" if s.detail else ""), s.progress)
+                                (f"; {s.detail}" if s.detail else ""), s.progress, s.stages)
             elif (unit.kind == "meta" and s.state == "missing" and
                   os.path.exists(unit.backbone)):
                 s = store.State("blocked", f"{os.path.relpath(unit.backbone)} exists without "
@@ -95,7 +113,7 @@ def observed_minutes(ctx, units, states):
     here = (cpu_model(), gemm_kernel(), os.cpu_count())
     walls = {}
     for u in units:
-        if states[u.id].state != "done":
+        if states[u.id].state != "done" or u.kind == "meta-dt":  # its stages may be shared
             continue
         r = store.read_unit_json(ctx.results_dir(u))
         if (r.get("cpu_model"), r.get("kernel"), r.get("cores")) == here and \
@@ -105,8 +123,10 @@ def observed_minutes(ctx, units, states):
 
 
 def remaining_minutes(unit, state, rate_table, settings, observed=None):
-    if state.state not in ("missing", "partial", "blocked"):
+    if state.state not in ("missing", "partial", "blocked", "datasets gone"):
         return None
+    if unit.kind == "meta-dt":  # what is left of its stages (those of its seed may be done)
+        return rates.minutes(unit, rate_table, settings, state.stages)
     m = (observed or {}).get(cost_key(unit)) or rates.minutes(unit, rate_table, settings)
     if m is None:
         return None

@@ -16,6 +16,8 @@ META_UPDATES, ADAPT_UPDATES, TD3_UPDATES = 60, 50, 100
 START_STEPS = 300  # random steps before the first update (more than a minibatch)
 BC_SHORT, BC_LONG = 20, 100
 COLLECT_TRANSITIONS = 1000
+SAC_UPDATES = 30           # Meta-DT's stage 0: lockstep SAC steps after the random ones
+MDT_UPDATES = {"world-model": (50, 150), "train": (20, 60)}  # two runs of each stage
 
 
 def path(results):
@@ -119,6 +121,59 @@ def calibrate_baselines(ctx, baseline_units, tmp):
     return out
 
 
+def missing_meta_dt(cached, exp, units):
+    """The Meta-DT data units among `units` of `exp`'s robot whose family the robot's
+    calibration lacks, one per family."""
+    have = cached.get(exp.robot, {}).get("meta_dt", {})
+    first = {}
+    for u in units:
+        if u.kind == "meta-dt-data" and u.experiment.robot == exp.robot and u.family not in have:
+            first.setdefault(u.family, u)
+    return list(first.values())
+
+
+def calibrate_meta_dt(ctx, data_units, tmp):
+    """Per Meta-DT family at its preset's sizes: stage 0 with SAC_UPDATES lockstep steps and one
+    episode per dataset (the SAC rates from its timing line; the datasets' transitions per
+    second from the rest of its wall), stages 1 and 2 at two budgets each (seconds per update
+    and fixed), and one test episode."""
+    out, log = {}, os.path.join(tmp, "meta_dt.log")
+    for unit in data_units:
+        preset = commands.rel(unit.preset_file)
+        c = commands._preset(unit)["collect"]
+        _, tasks, _, _, _ = commands.meta_dt_budget(unit)
+        steps, horizon = START_STEPS + SAC_UPDATES, int(c.get("horizon", EPISODE_STEPS))
+        s0 = f"{tmp}/{unit.family}-s0"
+        wall = _timed(ctx, ["meta-dt", "collect", "--preset", preset, "--sac-steps", str(steps),
+                            "--set", f"start_steps={START_STEPS}", "--set",
+                            f"checkpoint_every={steps}", "--set", "episodes=1",
+                            "--checkpoint-every", "0", "--out", s0], log)
+        t = runner.parse_timing(runner.last_line(log, "time:"))
+        r = {"sac": _learning_rates(t, tasks * SAC_UPDATES, tasks * steps, 2 * tasks * int(
+            c.get("eval_episodes", 5)) * EPISODE_STEPS),
+             "data_transitions_per_s": tasks * horizon / max(wall - t["wall"], 1e-6)}
+        wm = ""
+        for stage, budgets in MDT_UPDATES.items():
+            walls = []
+            for n in budgets:
+                out_dir = f"{tmp}/{unit.family}-{stage}-{n}"
+                extra = ["--world-model", wm] if stage == "train" else []
+                walls.append(_timed(ctx, ["meta-dt", stage, "--preset", preset, "--data",
+                                          f"{s0}/data", *extra, "--updates", str(n),
+                                          "--eval-every", str(n), "--checkpoint-every", "0",
+                                          "--out", out_dir], log))
+                wm = wm or f"{out_dir}/world_model.h5"
+            per = max(walls[1] - walls[0], 1e-6) / (budgets[1] - budgets[0])
+            r[stage] = {"s_per_update": per, "s_fixed": max(walls[0] - budgets[0] * per, 0.0)}
+        r["test"] = {"s_per_episode": _timed(ctx, [
+            "meta-dt", "test", "--preset", preset, "--policy",
+            f"{tmp}/{unit.family}-train-{MDT_UPDATES['train'][1]}/policy.h5", "--world-model", wm,
+            "--family", c["family"], "--param", "0.5", "--episodes", "1", "--horizon",
+            str(EPISODE_STEPS), "--out", f"{tmp}/{unit.family}-test"], log)}
+        out[unit.family] = r
+    return out
+
+
 def load_warning(results):
     """A line on how loaded the machine was while it calibrated (rates scale with it)."""
     robots = load(results)
@@ -136,17 +191,19 @@ def calibrate(ctx, robots_needed, force=False, units=()):
     baselines of `units` on robots whose calibration lacks them; returns all."""
     cached = {} if force else load(ctx.results)
     todo = [e for e in robots_needed if e.robot not in cached]
-    baseline_todo = [e for e in robots_needed
-                     if e not in todo and missing_baselines(cached, e, units)]
+    baseline_todo = [e for e in robots_needed if e not in todo and (
+        missing_baselines(cached, e, units) or missing_meta_dt(cached, e, units))]
     for exp in baseline_todo:
         missing = missing_baselines(cached, exp, units)
-        print(f"calibrating {', '.join(u.method for u in missing)} on {exp.robot} ({exp.name} "
-              "presets, one and two meta-iterations each)...", flush=True)
+        data = missing_meta_dt(cached, exp, units)
+        print(f"calibrating {', '.join([u.method for u in missing] + [u.id for u in data])} on "
+              f"{exp.robot} (a few iterations or updates each)...", flush=True)
         tmp = tempfile.mkdtemp(prefix=f"apb-calibrate-{exp.robot}-")
         try:
+            cached[exp.robot]["baselines_load_before"] = load_average()
             cached[exp.robot].setdefault("baselines", {}).update(
                 calibrate_baselines(ctx, missing, tmp))
-            cached[exp.robot]["baselines_load_before"] = load_average()
+            cached[exp.robot].setdefault("meta_dt", {}).update(calibrate_meta_dt(ctx, data, tmp))
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
     for exp in todo:
@@ -158,6 +215,8 @@ def calibrate(ctx, robots_needed, force=False, units=()):
             cached[exp.robot] = calibrate_robot(ctx, exp, tmp)
             cached[exp.robot]["baselines"] = calibrate_baselines(
                 ctx, missing_baselines({}, exp, units), tmp)
+            cached[exp.robot]["meta_dt"] = calibrate_meta_dt(ctx, missing_meta_dt({}, exp, units),
+                                                             tmp)
             cached[exp.robot].update(load_before=load_before, load_after=load_average(),
                                      seconds=round(time.monotonic() - start, 1),
                                      commit=ctx.binary.commit, measured=runner.utc_now())
@@ -180,13 +239,37 @@ def _training_seconds(r, learners, steps, updates, eval_every, episodes):
             + evals * episodes * learners * EPISODE_STEPS / r["eval_steps_per_s"])
 
 
-def minutes(unit, rates, settings):
-    """Estimated minutes of the whole unit on this machine; None without a calibration."""
+def meta_dt_seconds(unit, r, settings, stages=None):
+    """Seconds of a Meta-DT unit from its family's rates: stage 0 for the data unit; stages 1
+    and 2 (less the fraction of each already done, `stages`) and the test for the others."""
+    sac_steps, tasks, per_task, wm_updates, dt_updates = commands.meta_dt_budget(unit)
+    if unit.kind == "meta-dt-data":
+        c = commands._preset(unit)["collect"]
+        return (_training_seconds(r["sac"], tasks, sac_steps,
+                                  sac_steps - int(c.get("start_steps", 2000)),
+                                  int(c.get("checkpoint_every", 4000)),
+                                  int(c.get("eval_episodes", 5)))
+                + tasks * per_task / r["data_transitions_per_s"])
+    sec = settings.meta_dt_episodes * r["test"]["s_per_episode"]
+    for stage, updates in (("world-model", wm_updates), ("train", dt_updates)):
+        s = r[stage]
+        sec += (s["s_fixed"] + updates * s["s_per_update"]) * (1 - (stages or {}).get(stage, 0))
+    return sec
+
+
+def minutes(unit, rates, settings, stages=None):
+    """Estimated minutes of the whole unit on this machine (of a meta-dt unit: what is left of
+    its `stages`); None without a calibration."""
     r = rates.get(unit.experiment.robot)
     if r is None or unit.kind == "slot":
         return None
     exp = unit.experiment
-    if unit.kind == "baseline":
+    if unit.kind in ("meta-dt-data", "meta-dt"):
+        m = r.get("meta_dt", {}).get(unit.family)
+        if m is None:
+            return None
+        sec = meta_dt_seconds(unit, m, settings, stages)
+    elif unit.kind == "baseline":
         b = r.get("baselines", {}).get(unit.method)
         if b is None:  # calibrated on another experiment of the robot, without this baseline
             return None

@@ -7,7 +7,9 @@ import os
 import numpy as np
 
 from . import plots, results_io, stats
-from .grid import BASELINES, METHODS, NOT_IN_GRID, PROTOCOLS, backbone_name
+from .grid import BASELINES, META_DT, METHODS, PROTOCOLS, backbone_name, left_out
+
+FIG5 = [(m, label) for m, (label, _, _) in BASELINES.items()] + [("meta-dt", META_DT)]
 
 FIG = {"fig4": "repro_fig4.png", "fig4_both": "repro_fig4_both.png", "fig6": "repro_fig6.png",
        "fig7": "repro_fig7.png", "meta": "repro_meta.png"}
@@ -142,7 +144,7 @@ def status_table(datas, results, seeds, experiments):
         bc = [("expert", results_io.expert(results, d.exp.name))] + [
             (mode, results_io.bc(results, d.exp.name, mode)) for mode in ("apb", "full")]
         bc_cell = ", ".join(f"{k} {'done' if v is not None else '–'}" for k, v in bc)
-        base = [(m, results_io.baseline(results, d.exp.name, m)) for m in BASELINES]
+        base = [(m, results_io.baseline(results, d.exp.name, m)) for m, _ in FIG5]
         base_cell = ", ".join(f"{m} {len(b.records) if b else 0}" for m, b in base)
         out.append(f"| {d.exp.name} | {meta_cell} | " + " | ".join(cells) +
                    f" | {bc_cell} | {base_cell} |")
@@ -153,13 +155,14 @@ def fig5_section(datas, results):
     out = []
     for d in datas:
         rows = []
-        for m, (label, _, _) in BASELINES.items():
+        for m, label in FIG5:
             b = results_io.baseline(results, d.exp.name, m)
             if b is None:
                 continue
             test = (f"{num(np.mean(b.before))} → {num(np.mean(b.after))} after "
                     f"{b.ood_steps:,} OOD steps" if b.ood_steps else "posterior, no gradient")
-            budget = f"{b.records[0].get('iterations', '?')} meta-iterations"
+            budget = b.records[0].get("budget") or \
+                f"{b.records[0].get('iterations', '?')} meta-iterations"
             rows.append(f"| {label} | {len(b.records)} | {pm(b.after)} | {test} | {budget} |")
         if not rows:
             continue
@@ -172,6 +175,14 @@ def fig5_section(datas, results):
                 "|---|---|---|---|---|", *rows, "",
                 f"For comparison: {apb}.", ""]
     return out or ["No baseline unit is finished yet."]
+
+
+def not_in_grid(experiments):
+    """The sentence on what of Figure 5 the grid does not run, per experiment."""
+    missing = [(e.name, left_out(experiments, e)) for e in experiments]
+    missing = [f"on `{n}`, {text}" for n, text in missing if text]
+    return ("Not in the grid: " + "; ".join(missing) + "." if missing else
+            "Every baseline is a unit of the grid on every experiment.")
 
 
 def meta_section(results, figures_dir):
@@ -289,8 +300,12 @@ def build(results, experiments, settings, figures_dir):
           "then take their test-time gradient steps on the OOD task (the test column: before "
           "the first step → after the last); PEARL and VariBAD keep their weights and infer the "
           "OOD task from consecutive episodes on it (the test column: the first episode → the "
-          "last, at the last evaluation; VariBAD's iterations are meta-episodes). Not in the "
-          f"grid: {NOT_IN_GRID}.", "", *fig5_section(datas, results), "",
+          "last, at the last evaluation; VariBAD's iterations are meta-episodes); Meta-DT "
+          "(`data/presets/meta_dt/`, datasets of the reduced SAC budget: unit "
+          "`meta-dt-data/<family>`) is trained offline on its family's datasets and runs "
+          "successive episodes on the OOD task, the first zero-shot, the others prompted by "
+          "its own earlier ones (the test column: the first → the last). "
+          f"{not_in_grid(experiments)}", "", *fig5_section(datas, results), "",
           "### Figure 6: behaviour cloning", "",
           "Per seed the mean return of its evaluation episodes at H_eval; mean over seeds with "
           "a Student-t 95% interval, the difference with the bootstrap interval as above.", "",

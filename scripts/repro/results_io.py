@@ -88,16 +88,23 @@ class BaselineSeeds:
 def baseline(results, experiment, method):
     """The finished seeds of one baseline, or None. apb maml: its test-time curve on the OOD
     task(s) (ood_curve.csv, mean over the OOD tasks at gradient step 0 and at the last);
-    apb pearl and apb varibad: the last evaluation's consecutive episodes on the OOD task(s)
-    (adaptation.csv, mean over the OOD tasks of the first episode and of the last)."""
+    apb meta-dt: its test's successive episodes on the OOD task (ood_curve.csv, the zero-shot
+    episode and the last prompted one); apb pearl and apb varibad: the last evaluation's
+    consecutive episodes on the OOD task(s) (adaptation.csv, mean over the OOD tasks of the
+    first episode and of the last)."""
     folders = finished(os.path.join(results, experiment, method, "seed*"))
     if not folders:
         return None
     before, after, ood_steps = [], [], 0
     for folder in folders:
         ood = os.path.join(folder, "ood_curve.csv")
-        episodes = os.path.join(folder, "adaptation.csv")
-        if os.path.exists(ood):
+        if os.path.exists(ood) and "episode" in read_rows(ood)[0]:  # apb meta-dt test
+            rows = sorted(read_rows(ood), key=lambda r: int(r["episode"]))
+            before.append(float(rows[0]["return"]))
+            after.append(float(rows[-1]["return"]))
+            horizon = store.read_unit_json(folder)["test"]["horizon"]
+            ood_steps = max(ood_steps, len(rows) * int(horizon))
+        elif os.path.exists(ood):
             rows = read_rows(ood)
             last = max(int(r["gradient_steps"]) for r in rows)
             at = lambda k: [float(r["mean_return"]) for r in rows if int(r["gradient_steps"]) == k]
@@ -105,7 +112,7 @@ def baseline(results, experiment, method):
             after.append(np.mean(at(last)))
             ood_steps = max(int(r["env_steps"]) for r in rows)
         else:
-            rows = read_rows(episodes)
+            rows = read_rows(os.path.join(folder, "adaptation.csv"))
             final = max(int(r["train_env_steps"]) for r in rows)
             rows = [r for r in rows if int(r["train_env_steps"]) == final]
             last = max(int(r["episode"]) for r in rows)

@@ -127,6 +127,58 @@ def attempt(ctx, work, args, log):
     return rc
 
 
+def resolved(args):
+    """`args` as apb records them in DIR/command.txt (tool/invocation.cc's Resolved): an
+    argument naming an existing path (a '/' in it, or .h5/.hdf5/.toml) made absolute from the
+    repository root, apb's working directory."""
+    out = []
+    for a in args:
+        path = os.path.join(ROOT, a)
+        looks = not a.startswith("--") and ("/" in a or a.endswith((".h5", ".hdf5", ".toml")))
+        out.append(os.path.normpath(path) if looks and os.path.exists(path) else a)
+    return out
+
+
+def without_out(args):
+    """`args` less `--out DIR` (a resumed run records its command without it: invocation.cc)."""
+    i = args.index("--out") if "--out" in args else len(args)
+    return args[:i] + args[i + 2:]
+
+
+def same_run(work, args, identity):
+    """Whether `work` holds apb's run of `args` (in `work`) made by the same binary and
+    inputs, first started or resumed."""
+    marker = os.path.join(work, "binary.sha256")
+    recorded = recorded_args(work)
+    return (os.path.exists(marker) and read_text(marker).strip() == identity and
+            recorded is not None and without_out(recorded) == without_out(resolved(args)))
+
+
+def run_resumable(ctx, label, work, args, resume_file, log, inputs=()):
+    """One apb run of `args` in `work`, continued with `apb <command> --resume` when `work`
+    holds the same run (command, binary, `inputs`) with `resume_file` in it, else started
+    afresh (a unit is the work of one binary); returns apb's exit code."""
+    identity = " ".join([ctx.binary.sha256, *inputs])
+    resumable = same_run(work, args, identity) and os.path.exists(os.path.join(work, resume_file))
+    if os.path.isdir(work) and not resumable:
+        print(f"   {label}: work dir {work} cannot be resumed (no {resume_file}, another "
+              "command, binary or input): starting it again", flush=True)
+        clear(work)
+    os.makedirs(work, exist_ok=True)
+    with open(os.path.join(work, "binary.sha256"), "w") as f:
+        f.write(identity + "\n")
+    rc = None
+    if resumable:
+        print(f"   {label}: resuming from {work}/{resume_file}", flush=True)
+        rc = attempt(ctx, work, [args[0], "--resume", commands.rel(work)], log)
+        if rc != 0:
+            print(f"   {label}: resume failed (exit {rc}, {log}): starting again", flush=True)
+            clear(work)
+    if rc != 0:
+        rc = attempt(ctx, work, args, log)
+    return rc
+
+
 def train(ctx, unit):
     """The unit's one training run, resumed from its checkpoint when its command matches."""
     work = ctx.work_dir(unit)
@@ -135,26 +187,7 @@ def train(ctx, unit):
         return
     args = commands.training_command(unit, ctx.settings, work)
     steps = commands.planned_steps(unit, ctx.settings)
-    marker = os.path.join(work, "binary.sha256")  # a unit is the work of one binary
-    same_binary = os.path.exists(marker) and read_text(marker).strip() == ctx.binary.sha256
-    resumable = (recorded_args(work) == args and same_binary and
-                 os.path.exists(os.path.join(work, "checkpoint.h5")))
-    if os.path.isdir(work) and not resumable:
-        print(f"   {unit.id}: work dir {work} cannot be resumed (no checkpoint, another "
-              "command or another binary): starting it again", flush=True)
-        clear(work)
-    os.makedirs(work, exist_ok=True)
-    with open(marker, "w") as f:
-        f.write(ctx.binary.sha256 + "\n")
-    rc = None
-    if resumable:
-        print(f"   {unit.id}: resuming from {work}/checkpoint.h5", flush=True)
-        rc = attempt(ctx, work, [args[0], "--resume", commands.rel(work)], log)
-        if rc != 0:
-            print(f"   {unit.id}: resume failed (exit {rc}, {log}): starting again", flush=True)
-            clear(work)
-    if rc != 0:
-        rc = attempt(ctx, work, args, log)
+    rc = run_resumable(ctx, unit.id, work, args, "checkpoint.h5", log)
     final = last_line(log, "final evaluation at step")
     at = "final evaluation at step" + (f" {steps}:" if steps is not None else " ")
     if rc != 0 or not final.startswith(at):
@@ -164,8 +197,8 @@ def train(ctx, unit):
         json.dump({"final_evaluation": final, "timing": last_line(log, "time:")}, f)
 
 
-def machine_record(ctx, work):
-    attempts = load_attempts(work)
+def machine_record(ctx, work, attempts=None):
+    attempts = load_attempts(work) if attempts is None else attempts
     walls = [a["wall_s"] for a in attempts if a["wall_s"] is not None]
     return {"commit": ctx.binary.commit, "binary_sha256": ctx.binary.sha256,
             "cpu_model": cpu_model(), "kernel": gemm_kernel(), "cores": os.cpu_count(),
@@ -174,12 +207,12 @@ def machine_record(ctx, work):
             "attempts": attempts, "finished": utc_now()}
 
 
-def unit_record(ctx, unit, work, **extra):
+def unit_record(ctx, unit, work, attempts=None, **extra):
     exp = unit.experiment
     record = {"unit": unit.id, "kind": unit.kind, "experiment": exp.name,
               "preset": commands.preset_arg(exp), "method": unit.method,
               "protocol": unit.protocol, "seed": unit.seed}
-    record.update(machine_record(ctx, work))
+    record.update(machine_record(ctx, work, attempts))
     record.update(extra)
     return json.dumps(record, indent=1, sort_keys=True) + "\n"
 
@@ -278,12 +311,18 @@ def run_bc(ctx, unit):
 
 
 def run_unit(ctx, unit):
+    from . import meta_dt  # it builds on this module
     if unit.kind == "bc":
         run_bc(ctx, unit)
+    elif unit.kind == "meta-dt-data":
+        meta_dt.run_data(ctx, unit)
+    elif unit.kind == "meta-dt":
+        meta_dt.run_experiment(ctx, unit)
     else:
         train(ctx, unit)
         finish_training(ctx, unit)
-    shutil.rmtree(ctx.work_dir(unit), ignore_errors=True)  # checkpoints: large, regenerable
+    if unit.kind != "meta-dt-data":  # its work dir holds the datasets its experiments read
+        shutil.rmtree(ctx.work_dir(unit), ignore_errors=True)  # checkpoints: large, regenerable
     log = ctx.work_dir(unit) + ".log"
     if os.path.exists(log):
         os.replace(log, log + ".finished")

@@ -15,9 +15,11 @@ UNIT_JSON = "unit.json"
 
 @dataclasses.dataclass
 class State:
-    state: str          # done | partial | missing | stale | blocked | not implemented
+    state: str          # done | partial | missing | stale | blocked | not implemented |
+                        # datasets gone (a Meta-DT data unit whose work dir lost its datasets)
     detail: str = ""
     progress: float = 0.0  # fraction of a partial unit already done (for the estimate)
+    stages: dict = dataclasses.field(default_factory=dict)  # meta-dt: {stage: fraction done}
 
 
 def verify(folder):
@@ -50,9 +52,10 @@ def read_unit_json(folder):
         return json.load(f)
 
 
-def write_unit(folder, files):
+def write_unit(folder, files, replace=False):
     """Writes `files` ({name: bytes | str}) as the finished unit `folder`: into a temporary
-    sibling, manifest last, then renamed over whatever unfinished folder was there."""
+    sibling, manifest last, then renamed over whatever unfinished folder was there (over a
+    finished one too with `replace`: a unit redone because what it made is gone)."""
     parent, name = os.path.split(folder.rstrip("/"))
     os.makedirs(parent, exist_ok=True)
     tmp = os.path.join(parent, f".{name}.tmp-{os.getpid()}")
@@ -73,7 +76,7 @@ def write_unit(folder, files):
         f.flush()
         os.fsync(f.fileno())
     if os.path.exists(folder):
-        if verify(folder) is None:
+        if verify(folder) is None and not replace:
             shutil.rmtree(tmp)
             raise ReproError(f"{folder} is already a finished unit; not overwritten")
         shutil.rmtree(folder)

@@ -4,6 +4,7 @@ state from a fake results tree (done / partial / missing / stale), the manifest'
 grid's order and dependencies, the backbone provenance check, and the statistics (AUC and
 intervals against hand computation, the bootstrap deterministic)."""
 import json
+import math
 import os
 import sys
 import tempfile
@@ -14,7 +15,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
                                 "scripts"))
-from repro import backbones, commands, grid, grid_state, rates, runner, stats, store  # noqa: E402
+from repro import (backbones, commands, grid, grid_state, meta_dt, rates, report,  # noqa: E402
+                   results_io, runner, stats, store)
 
 
 def finished_unit(folder, record=None):
@@ -96,10 +98,12 @@ class GridTest(unittest.TestCase):
         kinds = [u.kind for u in units]
         # 5 meta-trainings (cheetah-dir shares cheetah-vel's), 6 x 3 x 2 x 2 seed groups,
         # 6 x (expert, APB-BC, full), 6 x 4 baselines x 3 seeds and VariBAD's 3 seeds on the
-        # cheetah pair (its only -ood presets), 6 slots of the others
+        # cheetah pair (its only -ood presets); Meta-DT on the cheetah pair: one data unit
+        # (cheetah-vel's family) and 2 x 3 seeds; the 4 others' slots (VariBAD, Meta-DT)
         self.assertEqual((kinds.count("meta"), kinds.count("adapt"), kinds.count("expert"),
-                          kinds.count("bc"), kinds.count("baseline"), kinds.count("slot")),
-                         (5, 72, 6, 12, 72 + 6, 6))
+                          kinds.count("bc"), kinds.count("baseline"), kinds.count("meta-dt-data"),
+                          kinds.count("meta-dt"), kinds.count("slot")),
+                         (5, 72, 6, 12, 72 + 6, 1, 6, 4))
         ids = [u.id for u in units]
         self.assertEqual(ids[0], "meta-train/cheetah-vel")
         self.assertEqual(ids[1], "cheetah-vel/apb-param/seed1")
@@ -116,6 +120,60 @@ class GridTest(unittest.TestCase):
         self.assertEqual(by_id["cheetah-vel/bc/apb"].deps,
                          ["cheetah-vel/bc/expert", "meta-train/cheetah-vel"])
         self.assertEqual(settings.seeds // settings.group_size, 2)
+        # Meta-DT: after the cheetah pair's other baselines, cheetah-dir's on cheetah-vel's data
+        self.assertLess(ids.index("cheetah-vel/varibad/seed3"),
+                        ids.index("meta-dt-data/cheetah-vel"))
+        self.assertLess(ids.index("meta-dt-data/cheetah-vel"),
+                        ids.index("cheetah-vel/meta-dt/seed1"))
+        self.assertLess(ids.index("cheetah-dir/meta-dt/seed3"), ids.index("meta-train/ant-goal"))
+        for exp in ("cheetah-vel", "cheetah-dir"):
+            u = by_id[f"{exp}/meta-dt/seed2"]
+            self.assertEqual((u.deps, u.family, u.seed),
+                             (["meta-dt-data/cheetah-vel"], "cheetah-vel", 2))
+            self.assertEqual(u.preset_file, os.path.join(
+                grid.ROOT, "data", "presets", "meta_dt", "cheetah-vel.toml"))
+        self.assertNotIn("cheetah-vel/baselines", ids)
+        self.assertNotIn("ant-dir/meta-dt/seed1", ids)
+        self.assertIn("Meta-DT (the training family ant-dir", by_id["ant-dir/baselines"].detail)
+        self.assertIn("VariBAD (no data/presets/varibad/ant-dir-ood.toml)",
+                      by_id["ant-dir/baselines"].detail)
+
+    def test_meta_dt_commands_and_budget(self):
+        _, settings, units = grid.build("paper")
+        u = by_id_of(units)["cheetah-dir/meta-dt/seed3"]
+        # 45 tasks x 100 episodes x 200 steps, 601 epochs of minibatches of 128
+        self.assertEqual(commands.meta_dt_budget(u),
+                         (100000, 45, 20000, -(-601 * 45 * 20000 // 128), 200000))
+        test = commands.meta_dt_test(u, settings, "/w/wm.h5", "/w/policy.h5", "/w/t")
+        self.assertEqual(test[test.index("--family") + 1:test.index("--family") + 4],
+                         ["cheetah-dir", "--param", "-1.0"])
+        self.assertEqual(test[test.index("--seed") + 1], "3")
+        collect = commands.meta_dt_collect(by_id_of(units)["meta-dt-data/cheetah-vel"], settings,
+                                           "/w")
+        self.assertEqual(collect[:5], ["meta-dt", "collect", "--preset",
+                                       "data/presets/meta_dt/cheetah-vel.toml", "--reduced"])
+
+    def test_meta_dt_minutes_less_its_done_stages(self):
+        _, settings, units = grid.build("test")
+        u = by_id_of(units)["test-cheetah-dir/meta-dt/seed1"]
+        r = {"world-model": {"s_fixed": 6.0, "s_per_update": 0.2},
+             "train": {"s_fixed": 30.0, "s_per_update": 0.03}, "test": {"s_per_episode": 4.0}}
+        table = {"cheetah": {"meta_dt": {"test-cheetah-vel": r}}}
+        # the test preset: 300 world-model updates, 1000 transformer updates, 3 test episodes
+        whole = (6 + 300 * 0.2) + (30 + 1000 * 0.03) + 3 * 4
+        self.assertEqual(rates.minutes(u, table, settings), math.ceil(whole / 6) / 10)
+        left = (30 + 1000 * 0.03) / 2 + 3 * 4  # stage 1 done (shared), stage 2 half
+        self.assertEqual(rates.minutes(u, table, settings, {"world-model": 1.0, "train": 0.5}),
+                         math.ceil(left / 6) / 10)
+        self.assertIsNone(rates.minutes(u, {"cheetah": {}}, settings))
+
+    def test_nothing_left_out(self):
+        experiments, _, _ = grid.build("test")
+        self.assertEqual(grid.left_out(experiments, experiments[0]), "")
+        self.assertEqual(report.not_in_grid(experiments[:1]),
+                         "Every baseline is a unit of the grid on every experiment.")
+        self.assertIn("on `test-cheetah-dir`, MAML-TRPO (no data/presets/maml/"
+                      "test-cheetah-dir.toml)", report.not_in_grid(experiments))
 
     def test_baseline_minutes_from_its_calibration(self):
         _, settings, units = grid.build("paper")
@@ -144,6 +202,97 @@ class GridTest(unittest.TestCase):
             self.assertEqual(states["test-cheetah-dir/apb-param/seed1"].state, "blocked")
             self.assertEqual(states["test-cheetah-dir/random-param/seed1"].state, "missing")
             self.assertEqual(states["test-cheetah-dir/baselines"].state, "not implemented")
+            self.assertEqual(states["meta-dt-data/test-cheetah-vel"].state, "missing")
+            self.assertEqual(states["test-cheetah-dir/meta-dt/seed1"].detail,
+                             "needs meta-dt-data/test-cheetah-vel (missing)")
+
+
+class MetaDtStateTest(unittest.TestCase):
+    """The states of Meta-DT's units from fake files: a data unit whose datasets are gone, the
+    units reading them blocked, a unit killed in stage 2 partial with its stages' progress."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        t = self.tmp.name
+        experiments, settings, self.units = grid.build("test", os.path.join(t, "bb"))
+        self.ctx = runner.Context(experiments, settings, os.path.join(t, "r"),
+                                  os.path.join(t, "w"), os.path.join(t, "bb"))
+        self.data = os.path.join(t, "w", "meta-dt-data", "test-cheetah-vel")
+        os.makedirs(os.path.join(self.data, "data"))
+        self.files = {}
+        for k in range(2):
+            path = os.path.join(self.data, "data", f"task-00{k}.h5")
+            self.write_dataset(path, k)
+            self.files[f"task-00{k}.h5"] = {"sha256": meta_dt.content_sha256(path, self.data),
+                                           "bytes": os.path.getsize(path)}
+        store.write_unit(os.path.join(t, "r", "meta-dt-data", "test-cheetah-vel"), {
+            "medium.csv": "task\n", store.UNIT_JSON: json.dumps({
+                "datasets": self.files, "datasets_sha256": meta_dt.datasets_digest(self.files),
+                "preset_file": {"sha256": runner.sha256(
+                    self.unit("meta-dt-data/test-cheetah-vel").preset_file)}})})
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def write_dataset(self, path, value, source=None):
+        with h5py.File(path, "w") as f:
+            f["rewards"] = np.full(4, float(value), dtype=np.float32)
+            f.attrs["policy_source"] = source or f"{self.data}/sac/policies/step-200.h5 (sac)"
+
+    def unit(self, uid):
+        return by_id_of(self.units)[uid]
+
+    def states(self):
+        return grid_state.unit_states(self.ctx, self.units)
+
+    def test_content_sha256_ignores_when_and_where_it_was_made(self):
+        a = os.path.join(self.tmp.name, "a.h5")
+        self.write_dataset(a, 0, "/elsewhere/sac/policies/step-200.h5 (sac)")
+        self.assertEqual(meta_dt.content_sha256(a, "/elsewhere"),
+                         self.files["task-000.h5"]["sha256"])
+        self.write_dataset(a, 2, "/elsewhere/sac/policies/step-200.h5 (sac)")
+        self.assertNotEqual(meta_dt.content_sha256(a, "/elsewhere"),
+                            self.files["task-000.h5"]["sha256"])
+
+    def test_datasets_gone_blocks_its_units(self):
+        self.assertEqual(self.states()["meta-dt-data/test-cheetah-vel"].state, "done")
+        os.remove(os.path.join(self.data, "data", "task-001.h5"))
+        s = self.states()
+        self.assertEqual(s["meta-dt-data/test-cheetah-vel"].state, "datasets gone")
+        self.assertIn("task-001.h5 is missing", s["meta-dt-data/test-cheetah-vel"].detail)
+        self.assertEqual((s["test-cheetah-dir/meta-dt/seed1"].state,
+                          s["test-cheetah-dir/meta-dt/seed1"].detail),
+                         ("blocked", "needs meta-dt-data/test-cheetah-vel (datasets gone)"))
+
+    def test_killed_in_stage_2_is_partial_with_its_stages(self):
+        seed = os.path.join(self.data, "seed1")
+        os.makedirs(os.path.join(seed, "world-model"))
+        os.makedirs(os.path.join(seed, "train"))
+        with open(os.path.join(seed, "world-model", runner.FINISHED), "w") as f:
+            f.write("{}")
+        with open(os.path.join(seed, "train", "curve.csv"), "w") as f:
+            f.write("step,learner,loss\n100,0,1.0\n250,0,0.5\n")  # of the preset's 1000
+        s = self.states()["test-cheetah-dir/meta-dt/seed1"]
+        self.assertEqual((s.state, s.stages), ("partial", {"world-model": 1.0, "train": 0.25}))
+        self.assertIn("world-model 100%, train 25%", s.detail)
+
+    def test_stale_when_its_data_unit_made_other_datasets(self):
+        uid = "test-cheetah-vel/meta-dt/seed1"
+        record = {"datasets_sha256": "another", "preset_file": {"sha256": runner.sha256(
+            self.unit(uid).preset_file)}}
+        store.write_unit(os.path.join(self.ctx.results, uid),
+                         {store.UNIT_JSON: json.dumps(record)})
+        s = self.states()[uid]
+        self.assertEqual(s.state, "stale")
+        self.assertIn("other datasets than meta-dt-data/test-cheetah-vel's", s.detail)
+
+    def test_figure5_reads_first_and_last_episode(self):
+        folder = os.path.join(self.ctx.results, "test-cheetah-vel", "meta-dt", "seed1")
+        curve = "episode,prompted,return\n0,0,-3\n1,1,-2\n2,1,-1.5\n"
+        store.write_unit(folder, {"ood_curve.csv": curve,
+                                  store.UNIT_JSON: json.dumps({"test": {"horizon": 200}})})
+        b = results_io.baseline(self.ctx.results, "test-cheetah-vel", "meta-dt")
+        self.assertEqual((list(b.before), list(b.after), b.ood_steps), ([-3.0], [-1.5], 600))
 
 
 class ProvenanceTest(unittest.TestCase):

@@ -4,8 +4,10 @@
 # it from its checkpoint to the same curve as a run never stopped; a unit folder without a
 # valid manifest is partial and redone; the provenance attributes of a backbone do not change
 # what `apb adapt --backbone` does; a backbone whose provenance does not match the preset is
-# refused by name; the whole grid finishes (the baselines' units with it: MAML, ANIL, CAVIA,
-# PEARL and VariBAD on tiny presets) and scripts/figures redraws the same document twice.
+# refused by name; a Meta-DT unit killed in its second stage continues there, and a Meta-DT
+# data unit whose datasets are gone says so and blocks the units that read them until it is
+# redone; the whole grid finishes (the baselines' units with it: MAML, ANIL, CAVIA, PEARL,
+# VariBAD and Meta-DT on tiny presets) and scripts/figures redraws the same document twice.
 #   reproduce_test.sh PATH_TO_APB
 set -euo pipefail
 apb="$(realpath "$1")"
@@ -55,17 +57,21 @@ echo "reproduce_test: apb adapt refuses a backbone of another preset unless --an
 "${repro[@]}" run --minutes 5 --only test-cheetah-dir/apb-action/seed1 > "$work/one.log"
 [[ "$(state_of test-cheetah-dir/apb-action/seed1)" == done ]] || fail "--only UNIT did not run it"
 
+kill_unit() {  # kill_unit UNIT FILE LOG: runs UNIT, SIGKILLs it and its apb once FILE exists
+  setsid "${repro[@]}" run --minutes 5 --only "$1" > "$3" 2>&1 &
+  local pid=$!
+  for _ in $(seq 1000); do
+    [[ -f "$2" ]] && break
+    sleep 0.01
+  done
+  kill -KILL -- "-$pid" 2>/dev/null || true
+  wait "$pid" 2>/dev/null || true
+  [[ -f "$2" ]] || { cat "$3"; fail "no $2 was written for $1"; }
+}
+
 # 2. SIGKILL mid-run: partial, then resumed to the uninterrupted curve
 unit=test-cheetah-vel/scratch-param/seed1
-setsid "${repro[@]}" run --minutes 5 --only "$unit" > "$work/killed.log" 2>&1 &
-pid=$!
-for _ in $(seq 1000); do
-  [[ -f "$work/runs/$unit/checkpoint.h5" ]] && break
-  sleep 0.01
-done
-kill -KILL -- "-$pid" 2>/dev/null || true
-wait "$pid" 2>/dev/null || true
-[[ -f "$work/runs/$unit/checkpoint.h5" ]] || fail "no checkpoint was written for $unit"
+kill_unit "$unit" "$work/runs/$unit/checkpoint.h5" "$work/killed.log"
 [[ -f "$work/results/$unit/done" ]] && fail "the unit finished before it could be killed"
 [[ "$(state_of "$unit")" == partial ]] || fail "a killed unit is not reported partial"
 "${repro[@]}" run --minutes 5 --only "$unit" > "$work/resumed.log"
@@ -141,15 +147,56 @@ grep -q "meta-train/test-cheetah-vel *done" "$work/status.log" ||
   fail "the imported meta-training unit is not done"
 echo "reproduce_test: an outside run imports as the grid's unit; unfinished or changed runs are refused"
 
-# 6. the rest of the grid, then the figures twice (same document)
+# 6. Meta-DT: the data unit (stage 0), then a unit killed in stage 2 continues there
+"${repro[@]}" run --minutes 5 --only meta-dt-data > /dev/null
+data="$work/runs/meta-dt-data/test-cheetah-vel"
+unit=test-cheetah-vel/meta-dt/seed1
+kill_unit "$unit" "$data/seed1/train/checkpoint.h5" "$work/mdt-killed.log"
+[[ -f "$data/seed1/world-model/world_model.h5" ]] || fail "stage 2 ran before stage 1"
+[[ "$(state_of "$unit")" == partial ]] || fail "a killed Meta-DT unit is not partial"
+"${repro[@]}" run --minutes 5 --only "$unit" > "$work/mdt-resumed.log"
+grep -q "$unit: world-model done in" "$work/mdt-resumed.log" || fail "stage 1 ran again"
+grep -q "$unit: train: resuming from" "$work/mdt-resumed.log" || fail "stage 2 was not resumed"
+"$apb" meta-dt train --preset "$root/data/presets/meta_dt/test-cheetah-vel.toml" --data "$data/data" \
+  --world-model "$data/seed1/world-model/world_model.h5" --seed 1 --checkpoint-every 200 \
+  --out "$work/mdt-direct" > /dev/null 2>&1 || fail "meta-dt train outside the grid"
+cmp "$work/mdt-direct/curve.csv" "$work/results/$unit/dt_curve.csv" || fail "resumed stage 2 differs"
+# the second experiment of the family shares stages 1 and 2 of its seed; its test is its own
+"${repro[@]}" run --minutes 5 --only test-cheetah-dir/meta-dt > "$work/mdt-dir.log"
+grep -q "train done in $data/seed1/train" "$work/mdt-dir.log" || fail "stage 2 not shared"
+grep -q -- "--family cheetah-dir --param -1.0" "$work/results/test-cheetah-dir/meta-dt/seed1/command.txt" ||
+  fail "test-cheetah-dir's Meta-DT is not tested on cheetah-dir"
+# datasets gone (another machine): the data unit says so, the units reading them are blocked
+cp "$work/results/test-cheetah-dir/meta-dt/seed1/ood_curve.csv" "$work/ood-before.csv"
+rm -r "$data" "$work/results/test-cheetah-dir/meta-dt/seed1"
+"${repro[@]}" status --units > "$work/status.log"
+grep -q "meta-dt-data/test-cheetah-vel *datasets gone .*data/task-000.h5 is missing" \
+  "$work/status.log" || { cat "$work/status.log"; fail "gone datasets are not named"; }
+grep -q "test-cheetah-dir/meta-dt/seed1 *blocked *[0-9.]* min *needs meta-dt-data/test-cheetah-vel (datasets gone)" \
+  "$work/status.log" || { cat "$work/status.log"; fail "a unit without its datasets is not blocked"; }
+grep -q "test-cheetah-vel/meta-dt/seed1 *done" "$work/status.log" ||
+  fail "a finished unit of the same datasets (regenerated bit for bit) is not done"
+"${repro[@]}" run --minutes 5 --only meta-dt-data > /dev/null
+"${repro[@]}" run --minutes 5 --only test-cheetah-dir/meta-dt > /dev/null
+cmp "$work/ood-before.csv" "$work/results/test-cheetah-dir/meta-dt/seed1/ood_curve.csv" ||
+  fail "the regenerated datasets gave another test"
+[[ "$(state_of meta-dt-data/test-cheetah-vel)" == done ]] || fail "the data unit was not redone"
+echo "reproduce_test: Meta-DT resumes at its stage, shares stages 1-2, regenerates lost datasets"
+
+# 7. the rest of the grid, then the figures twice (same document)
 "${repro[@]}" run --minutes 5 > "$work/run-all.log"
 "${repro[@]}" status > "$work/status.log"
-grep -q "38 units: 36 done, 2 not implemented" "$work/status.log" || { cat "$work/status.log"; fail "grid"; }
+grep -q "40 units: 39 done, 1 not implemented" "$work/status.log" || { cat "$work/status.log"; fail "grid"; }
 # the baselines of the experiment that has their presets: their test on the OOD task kept
 for f in maml/seed1/ood_curve.csv cavia/seed1/meta_train.csv pearl/seed1/adaptation.csv \
-         varibad/seed1/adaptation.csv varibad/seed1/eval_episodes.csv; do
+         varibad/seed1/adaptation.csv varibad/seed1/eval_episodes.csv \
+         meta-dt/seed1/ood_curve.csv meta-dt/seed1/wm_curve.csv meta-dt/seed1/dt_curve.csv; do
   [[ -s "$work/results/test-cheetah-vel/$f" ]] || fail "baseline unit file $f missing"
 done
+for f in medium.csv curve.csv config.toml command.txt; do
+  [[ -s "$work/results/meta-dt-data/test-cheetah-vel/$f" ]] || fail "data unit file $f missing"
+done
+[[ -z "$(find "$work/results" -name '*.h5')" ]] || fail "a dataset or model file is in results/"
 marker="$(grep -o '<!-- BEGIN scripts/figures[^>]*-->' "$root/scripts/figures")"
 printf '# t\n%s\n<!-- END scripts/figures -->\n' "$marker" > "$work/doc.md"
 figures=("$root/scripts/figures" --grid test --results "$work/results" --doc "$work/doc.md"
@@ -161,6 +208,8 @@ grep -q "The paper's claim .* 4 seeds: \*\*" "$work/doc.md" || fail "no verdict 
 for row in "| MAML-TRPO | 1 | " "| ANIL | 1 | " "| CAVIA | 1 | " "| PEARL | 1 | " "| VariBAD | 1 | "; do
   grep -qF -- "$row" "$work/doc.md" || fail "no Figure 5 row '$row'"
 done
+[[ $(grep -c "^| Meta-DT | 1 | .* → .* after 600 OOD steps | 300 world-model and 1,000 transformer updates" \
+     "$work/doc.md") == 2 ]] || fail "no Figure 5 row of Meta-DT on both experiments"
 for f in repro_fig4.png repro_fig4_both.png repro_fig6.png repro_fig7.png repro_meta.png; do
   [[ -s "$work/fig/$f" ]] || fail "figure $f not written"
 done
