@@ -163,12 +163,12 @@ def checked_datasets(ctx, unit):
 
 def run_stage(ctx, unit, stage, args, inputs):
     """Stage 1 or 2 of the unit's seed: kept when done with the same command, binary and
-    inputs, else resumed from its checkpoint or started again."""
+    inputs (False: not run here), else resumed from its checkpoint or started again."""
     d = stage_dir(ctx, unit, stage)
     if os.path.exists(os.path.join(d, runner.FINISHED)) and \
             runner.same_run(d, args, " ".join([ctx.binary.sha256, *inputs])):
         print(f"   {unit.id}: {stage} done in {d}", flush=True)
-        return
+        return False
     log = d + ".log"
     rc = runner.run_resumable(ctx, f"{unit.id}: {stage}", d, args, "checkpoint.h5", log, inputs)
     final = runner.last_line(log, "final loss at step")
@@ -178,6 +178,7 @@ def run_stage(ctx, unit, stage, args, inputs):
                          f"loss at update {updates}; see {log}")
     with open(os.path.join(d, runner.FINISHED), "w") as f:
         json.dump({"final": final, "timing": runner.last_line(log, "time:")}, f)
+    return True
 
 
 def run_experiment(ctx, unit):
@@ -187,12 +188,13 @@ def run_experiment(ctx, unit):
     digest = record["datasets_sha256"]
     data = os.path.join(data_work(ctx, unit), DATASETS)
     models = {s: os.path.join(stage_dir(ctx, unit, s), MODEL[s]) for s in STAGES}
-    lines, files, done = [], {}, {}
+    lines, files, done, reused = [], {}, {}, []
     for stage in STAGES:
         inputs = [digest] + ([sha256(models["world-model"])] if stage == "train" else [])
         args = commands.meta_dt_stage(unit, ctx.settings, stage, data, models["world-model"],
                                       stage_dir(ctx, unit, stage))
-        run_stage(ctx, unit, stage, args, inputs)
+        if not run_stage(ctx, unit, stage, args, inputs):
+            reused.append(stage)
         d = stage_dir(ctx, unit, stage)
         lines.append(runner.shell_line(["apb", *args]))
         files[f"{PREFIX[stage]}_curve.csv"] = runner.read_text(os.path.join(d, "curve.csv"))
@@ -215,6 +217,7 @@ def run_experiment(ctx, unit):
              "data_unit": unit.deps[0], "sac_steps": record["sac_steps"],
              "world_model": runner.file_record(models["world-model"]),
              "policy": runner.file_record(models["train"]), "stages": done,
+             "reused_stages": reused,  # done earlier, by this family's other experiment
              "test": {"episodes": ctx.settings.meta_dt_episodes,
                       "horizon": commands.EPISODE_STEPS,
                       "line": runner.last_line(log, "meta-dt test")},

@@ -165,7 +165,7 @@ def calibrate_meta_dt(ctx, data_units, tmp):
                 wm = wm or f"{out_dir}/world_model.h5"
             per = max(walls[1] - walls[0], 1e-6) / (budgets[1] - budgets[0])
             r[stage] = {"s_per_update": per, "s_fixed": max(walls[0] - budgets[0] * per, 0.0)}
-        r["test"] = {"s_per_episode": _timed(ctx, [
+        r["test"] = {"s_per_episode": _timed(ctx, [  # any task of the family: a rate
             "meta-dt", "test", "--preset", preset, "--policy",
             f"{tmp}/{unit.family}-train-{MDT_UPDATES['train'][1]}/policy.h5", "--world-model", wm,
             "--family", c["family"], "--param", "0.5", "--episodes", "1", "--horizon",

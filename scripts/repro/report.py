@@ -1,7 +1,8 @@
 """The reproduction section of docs/results.md, from results/ alone: the grid's status, the
 meta-training runs, Figure 4 (APB vs TD3 from scratch), Figure 5 (the meta-RL baselines),
-Figure 6 (BC) and Figure 7 (APB random init), with mean ± std over seeds and seeded 95% bootstrap intervals of
-the differences, and the paper's claim judged in words for every finished experiment."""
+Figure 6 (BC) and Figure 7 (APB random init), with mean ± std over seeds and seeded 95%
+bootstrap intervals of the differences, and the paper's claim judged in words for every
+finished experiment."""
 import os
 
 import numpy as np

@@ -207,6 +207,24 @@ class GridTest(unittest.TestCase):
                              "needs meta-dt-data/test-cheetah-vel (missing)")
 
 
+class ResumeTest(unittest.TestCase):
+    def test_same_run_reads_the_command_as_apb_records_it(self):
+        with tempfile.TemporaryDirectory() as work:
+            args = ["pearl", "--preset", "data/presets/pearl/cheetah-vel-reduced.toml", "--seed",
+                    "1", "--param", "-2.0", "--out", work]
+            preset = os.path.join(grid.ROOT, "data", "presets", "pearl", "cheetah-vel-reduced.toml")
+            recorded = ["pearl", "--preset", preset, "--seed", "1", "--param", "-2.0"]
+            with open(os.path.join(work, "binary.sha256"), "w") as f:
+                f.write("b x\n")
+            for lines, same in ((recorded + ["--out", work], True),  # apb's absolute paths
+                                (recorded, True),  # after a resume: no --out
+                                (recorded[:4] + ["2"] + recorded[5:], False)):
+                with open(os.path.join(work, "command.txt"), "w") as f:
+                    f.write("\n".join(lines) + "\n")
+                self.assertEqual(runner.same_run(work, args, "b x"), same, lines)
+            self.assertFalse(runner.same_run(work, args, "another binary"))
+
+
 class MetaDtStateTest(unittest.TestCase):
     """The states of Meta-DT's units from fake files: a data unit whose datasets are gone, the
     units reading them blocked, a unit killed in stage 2 partial with its stages' progress."""
