@@ -59,7 +59,7 @@ def stale_check(unit, ctx, hashes):
 def unit_states(ctx, units, hashes=None):
     """{unit id: store.State} for `units` in order (dependencies come first in the grid)."""
     hashes = hashes or Hashes()
-    states = {}
+    states, trains = {}, {}  # trains: the first meta-dt unit of each (family, seed)
     for unit in units:
         if unit.kind == "slot":
             states[unit.id] = store.State("not implemented", unit.detail)
@@ -81,6 +81,10 @@ def unit_states(ctx, units, hashes=None):
                                 f"{commands.rel(meta_dt.stage_dir(ctx, unit, ''))}: " +
                                 ", ".join(f"{k} {v:.0%}" for k, v in s.stages.items()),
                                 stages=s.stages)
+            first = trains.setdefault((unit.family, unit.seed), unit.id)
+            if first != unit.id and states[first].state != "done":  # it trains them first
+                s.stages = {k: 1.0 for k in s.stages}  # (for the estimate alone)
+                s.detail = "; ".join(filter(None, [s.detail, f"stages 1-2 come from {first}"]))
         if s.state in ("missing", "partial"):
             waiting = [f"{d} ({states[d].state})" if d in states else d for d in unit.deps
                        if states.get(d, store.State("missing")).state != "done"]

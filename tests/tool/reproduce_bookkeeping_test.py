@@ -203,7 +203,7 @@ class GridTest(unittest.TestCase):
             self.assertEqual(states["test-cheetah-dir/random-param/seed1"].state, "missing")
             self.assertEqual(states["test-cheetah-dir/baselines"].state, "not implemented")
             self.assertEqual(states["meta-dt-data/test-cheetah-vel"].state, "missing")
-            self.assertEqual(states["test-cheetah-dir/meta-dt/seed1"].detail,
+            self.assertEqual(states["test-cheetah-vel/meta-dt/seed1"].detail,
                              "needs meta-dt-data/test-cheetah-vel (missing)")
 
 
@@ -278,8 +278,8 @@ class MetaDtStateTest(unittest.TestCase):
         s = self.states()
         self.assertEqual(s["meta-dt-data/test-cheetah-vel"].state, "datasets gone")
         self.assertIn("task-001.h5 is missing", s["meta-dt-data/test-cheetah-vel"].detail)
-        self.assertEqual((s["test-cheetah-dir/meta-dt/seed1"].state,
-                          s["test-cheetah-dir/meta-dt/seed1"].detail),
+        self.assertEqual((s["test-cheetah-vel/meta-dt/seed1"].state,
+                          s["test-cheetah-vel/meta-dt/seed1"].detail),
                          ("blocked", "needs meta-dt-data/test-cheetah-vel (datasets gone)"))
 
     def test_killed_in_stage_2_is_partial_with_its_stages(self):
@@ -290,9 +290,14 @@ class MetaDtStateTest(unittest.TestCase):
             f.write("{}")
         with open(os.path.join(seed, "train", "curve.csv"), "w") as f:
             f.write("step,learner,loss\n100,0,1.0\n250,0,0.5\n")  # of the preset's 1000
-        s = self.states()["test-cheetah-dir/meta-dt/seed1"]
+        states = self.states()
+        s = states["test-cheetah-vel/meta-dt/seed1"]
         self.assertEqual((s.state, s.stages), ("partial", {"world-model": 1.0, "train": 0.25}))
         self.assertIn("world-model 100%, train 25%", s.detail)
+        # the family's second experiment: its estimate counts the test alone (the first trains)
+        s = states["test-cheetah-dir/meta-dt/seed1"]
+        self.assertEqual(s.stages, {"world-model": 1.0, "train": 1.0})
+        self.assertIn("stages 1-2 come from test-cheetah-vel/meta-dt/seed1", s.detail)
 
     def test_stale_when_its_data_unit_made_other_datasets(self):
         uid = "test-cheetah-vel/meta-dt/seed1"
