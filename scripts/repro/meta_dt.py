@@ -212,7 +212,9 @@ def run_experiment(ctx, unit):
         raise ReproError(f"unit {unit.id}: apb meta-dt test failed; see {log}")
     files["ood_curve.csv"] = runner.read_text(os.path.join(work, "test", "ood_curve.csv"))
     _, tasks, per_task, wm_updates, dt_updates = commands.meta_dt_budget(unit)
-    attempts = [a for s in STAGES for a in runner.load_attempts(stage_dir(ctx, unit, s))]
+    # the unit's wall time is that of the stages it ran (a reused one is its first unit's)
+    attempts = [a for s in STAGES if s not in reused
+                for a in runner.load_attempts(stage_dir(ctx, unit, s))]
     extra = {"preset_file": runner.file_record(unit.preset_file), "datasets_sha256": digest,
              "data_unit": unit.deps[0], "sac_steps": record["sac_steps"],
              "world_model": runner.file_record(models["world-model"]),

@@ -61,7 +61,7 @@ TEST(MetaDtPresetTest, EveryBundledPresetValidates) {
     EXPECT_EQ(c.world_model.decode_state, state) << entry.path();
     EXPECT_EQ(c.transformer.horizon, state ? 8 : 20) << entry.path();
   }
-  EXPECT_EQ(count, 7);
+  EXPECT_EQ(count, 8);  // six experiments, test-point-reach and test-cheetah-vel
 }
 
 }  // namespace
