@@ -36,7 +36,10 @@ TEST(MetaDtPresetTest, EveryBundledPresetValidates) {
     EXPECT_GT(d.reduced_sac_steps, 0) << entry.path();
     EXPECT_LT(d.reduced_sac_steps, d.sac_steps) << entry.path();
     EXPECT_TRUE(c.world_model_updates > 0 || c.world_model_epochs > 0) << entry.path();
-    if (entry.path().stem().string().starts_with("test-")) continue;
+    // the experiments' presets follow the reference; test presets and the two-goal learning
+    // check on point-reach do not
+    const std::string stem = entry.path().stem().string();
+    if (stem.starts_with("test-") || stem.starts_with("point-reach")) continue;
     EXPECT_EQ(d.family, entry.path().stem().string());
     EXPECT_EQ(d.sac_steps, 500000) << entry.path();
     EXPECT_EQ(d.checkpoint_every, 4000) << entry.path();
@@ -61,7 +64,7 @@ TEST(MetaDtPresetTest, EveryBundledPresetValidates) {
     EXPECT_EQ(c.world_model.decode_state, state) << entry.path();
     EXPECT_EQ(c.transformer.horizon, state ? 8 : 20) << entry.path();
   }
-  EXPECT_EQ(count, 8);  // six experiments, test-point-reach and test-cheetah-vel
+  EXPECT_EQ(count, 9);  // six experiments, test-point-reach, test-cheetah-vel, point-reach-two-goals
 }
 
 }  // namespace
