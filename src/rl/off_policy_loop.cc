@@ -178,10 +178,7 @@ void OffPolicyLoop::Run(const std::function<void(const RunProgress&)>& on_progre
   RunHooks hooks{
       .position = [&] { return step_; },
       .advance = [&] { StepOnce(); },
-      .evaluate = [&] {
-        curve_.push_back(Evaluate());
-        if (on_eval) on_eval(curve_.back());
-      },
+      .evaluate = AppendTo(curve_, [&] { return Evaluate(); }, on_eval),
       .checkpoint = checkpoint_hook_,
       .report = [&](double secs) {
         const std::vector<double> r =

@@ -48,10 +48,7 @@ void OfflineLoop::Run(const std::function<void(const RunProgress&)>& on_progress
         losses_.push_back(learner_->Update());
         ++updates_;
       },
-      .evaluate = [&] {
-        curve_.push_back(Evaluate());
-        if (on_eval) on_eval(curve_.back());
-      },
+      .evaluate = AppendTo(curve_, [&] { return Evaluate(); }, on_eval),
       .checkpoint = checkpoint_hook_,
       .report = [&](double secs) {
         const double rate = rates.Add(secs, {static_cast<double>(updates_)})[0];

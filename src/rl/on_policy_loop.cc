@@ -180,10 +180,7 @@ void OnPolicyLoop::Run(const std::function<void(const RunProgress&)>& on_progres
   RunHooks hooks{
       .position = [&] { return step_; },
       .advance = [&] { Iterate(); },
-      .evaluate = [&] {
-        curve_.push_back(Evaluate());
-        if (on_eval) on_eval(curve_.back());
-      },
+      .evaluate = AppendTo(curve_, [&] { return Evaluate(); }, on_eval),
       .checkpoint = checkpoint_hook_,
       .report = [&](double secs) {
         const std::vector<double> r =

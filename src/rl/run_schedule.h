@@ -8,6 +8,9 @@
 
 #include <cstdint>
 #include <functional>
+#include <vector>
+
+#include "rl/training_run.h"
 
 namespace apb::rl {
 
@@ -30,5 +33,16 @@ struct RunHooks {
 
 // Returns the seconds spent in `evaluate`.
 double RunOnSchedule(const RunSchedule& schedule, const RunHooks& hooks);
+
+// The evaluate hook of a loop whose evaluations append to its curve: `curve` gets evaluate()'s
+// point, then on_eval (may be empty) sees it.
+template <class Evaluate>
+std::function<void()> AppendTo(std::vector<EvalPoint>& curve, Evaluate evaluate,
+                               const std::function<void(const EvalPoint&)>& on_eval) {
+  return [&curve, evaluate, &on_eval] {
+    curve.push_back(evaluate());
+    if (on_eval) on_eval(curve.back());
+  };
+}
 
 }  // namespace apb::rl

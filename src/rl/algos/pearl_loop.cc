@@ -228,10 +228,7 @@ void PearlLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
   RunHooks hooks{
       .position = [&] { return iteration_; },
       .advance = [&] { Iterate(); },
-      .evaluate = [&] {
-        curve_.push_back(Evaluate());
-        if (on_eval) on_eval(curve_.back());
-      },
+      .evaluate = AppendTo(curve_, [&] { return Evaluate(); }, on_eval),
       .checkpoint = checkpoint_hook_,
       .report = [&](double seconds) {
         const double secs = std::max(seconds, 1e-9);
