@@ -8,7 +8,8 @@ import os
 import numpy as np
 
 from . import plots, results_io, stats
-from .grid import BASELINES, META_DT, METHODS, PROTOCOLS, backbone_name, left_out
+from .grid import (BASELINES, META_DT, METHODS, PROTOCOLS, backbone_name, baseline_preset,
+                   meta_dt_preset)
 
 FIG5 = [(m, label) for m, (label, _, _) in BASELINES.items()] + [("meta-dt", META_DT)]
 
@@ -179,10 +180,21 @@ def fig5_section(datas, results):
 
 
 def not_in_grid(experiments):
-    """The sentence on what of Figure 5 the grid does not run, per experiment."""
-    missing = [(e.name, left_out(experiments, e)) for e in experiments]
-    missing = [f"on `{n}`, {text}" for n, text in missing if text]
-    return ("Not in the grid: " + "; ".join(missing) + "." if missing else
+    """The sentence on what of Figure 5 the grid does not run, one clause per baseline."""
+    groups = {}  # baselines of one preset folder left out on the same experiments: one clause
+    for m, (label, command, suffix) in BASELINES.items():
+        names = tuple(e.name for e in experiments if not baseline_preset(m, e.name))
+        if names:
+            groups.setdefault((command, suffix, names), []).append(label)
+    clauses = [f"{', '.join(labels)} on {', '.join(f'`{n}`' for n in names)} (no "
+               f"data/presets/{command}/<experiment>{suffix}.toml)"
+               for (command, suffix, names), labels in groups.items()]
+    names = [e.name for e in experiments if not meta_dt_preset(backbone_name(experiments, e))]
+    if names:
+        clauses.append(f"{META_DT} on {', '.join(f'`{n}`' for n in names)} (their training "
+                       "families are not among the grid's Meta-DT families: only the cheetah "
+                       "pair's so far)")
+    return ("Not in the grid: " + "; ".join(clauses) + "." if clauses else
             "Every baseline is a unit of the grid on every experiment.")
 
 

@@ -172,8 +172,8 @@ class GridTest(unittest.TestCase):
         self.assertEqual(grid.left_out(experiments, experiments[0]), "")
         self.assertEqual(report.not_in_grid(experiments[:1]),
                          "Every baseline is a unit of the grid on every experiment.")
-        self.assertIn("on `test-cheetah-dir`, MAML-TRPO (no data/presets/maml/"
-                      "test-cheetah-dir.toml)", report.not_in_grid(experiments))
+        self.assertIn("MAML-TRPO, ANIL, CAVIA on `test-cheetah-dir` (no data/presets/maml/"
+                      "<experiment>.toml); PEARL on `test-cheetah-dir`", report.not_in_grid(experiments))
 
     def test_baseline_minutes_from_its_calibration(self):
         _, settings, units = grid.build("paper")
