@@ -42,6 +42,23 @@ std::vector<T> ReadVector(const h5::File& f, const std::string& name, const h5::
   return v;
 }
 
+// Rows of one width (one per evaluation: its episode returns) as one (rows x width) dataset.
+inline void WriteRows(h5::File& f, const std::string& name,
+                      const std::vector<std::vector<double>>& rows, size_t width) {
+  std::vector<double> flat;
+  for (const auto& r : rows) flat.insert(flat.end(), r.begin(), r.end());
+  WriteVector(f, name, flat, {rows.size(), width});
+}
+
+inline std::vector<std::vector<double>> ReadRows(const h5::File& f, const std::string& name,
+                                                 size_t count, size_t width) {
+  const std::vector<double> flat = ReadVector<double>(f, name, {count, width});
+  std::vector<std::vector<double>> rows;
+  for (size_t i = 0; i < count; ++i)
+    rows.emplace_back(flat.begin() + i * width, flat.begin() + (i + 1) * width);
+  return rows;
+}
+
 // The root attributes of a loop's checkpoint: format, format_version, run, identity, code_version.
 inline void WriteRunHeader(h5::File& f, const std::string& format, int64_t format_version,
                            const RunDescription& run) {

@@ -6,7 +6,6 @@
 #include "common/error.h"
 #include "common/rate_window.h"
 #include "rl/run_schedule.h"
-#include "sim/model.h"
 #include "storage/state_sample.h"
 
 namespace apb::rl {
@@ -48,11 +47,10 @@ dist::Block LearnerBlock(const OffPolicyConfig& config, const dist::Communicator
 LearnerDims LearnerDimsFor(const OffPolicyConfig& config, dist::Communicator* comm) {
   config.Validate();
   const dist::Block block = LearnerBlock(config, comm);
-  const sim::TaskFamily& family = sim::GetFamily(config.family);
-  const sim::ModelPtr model = sim::LoadBundledModel(family.ModelName());
+  const auto [obs_dim, act_dim] = sim::FamilyDims(config.family);
   return {.num_learners = static_cast<int>(block.size()),
-          .obs_dim = family.ObsDim(*model),
-          .act_dim = model->nu,
+          .obs_dim = obs_dim,
+          .act_dim = act_dim,
           .seed = config.seed,
           .first_learner = static_cast<int>(block.lo),
           .total_learners = static_cast<int>(config.params.size()),

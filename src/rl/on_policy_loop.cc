@@ -10,7 +10,6 @@
 #include "rl/run_schedule.h"
 #include "rl/sim_state_file.h"
 #include "rl/test_episodes_file.h"
-#include "sim/model.h"
 
 namespace apb::rl {
 namespace {
@@ -25,23 +24,6 @@ constexpr const char* kFormat = "apb-on-policy-checkpoint";
 constexpr int64_t kFormatVersion = 1;
 
 std::span<float> Flat(nn::RowMatrix& m) { return {m.data(), static_cast<size_t>(m.size())}; }
-
-// Rows of episode returns, one per evaluation, as one (evaluations x width) dataset.
-void WriteEpisodeRows(h5::File& f, const std::string& name,
-                      const std::vector<std::vector<double>>& rows, size_t width) {
-  std::vector<double> flat;
-  for (const auto& r : rows) flat.insert(flat.end(), r.begin(), r.end());
-  WriteVector(f, name, flat, {rows.size(), width});
-}
-
-std::vector<std::vector<double>> ReadEpisodeRows(const h5::File& f, const std::string& name,
-                                                 size_t count, size_t width) {
-  const std::vector<double> flat = ReadVector<double>(f, name, {count, width});
-  std::vector<std::vector<double>> rows;
-  for (size_t i = 0; i < count; ++i)
-    rows.emplace_back(flat.begin() + i * width, flat.begin() + (i + 1) * width);
-  return rows;
-}
 
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
@@ -58,9 +40,8 @@ void OnPolicyConfig::Validate() const {
 
 LearnerDims LearnerDimsFor(const OnPolicyConfig& config) {
   config.Validate();
-  const sim::TaskFamily& family = sim::GetFamily(config.family);
-  const sim::ModelPtr model = sim::LoadBundledModel(family.ModelName());
-  return {static_cast<int>(config.params.size()), family.ObsDim(*model), model->nu, config.seed};
+  const auto [obs_dim, act_dim] = sim::FamilyDims(config.family);
+  return {static_cast<int>(config.params.size()), obs_dim, act_dim, config.seed};
 }
 
 OnPolicyLoop::OnPolicyLoop(const OnPolicyConfig& config, std::unique_ptr<OnPolicyLearner> learner)
@@ -245,9 +226,9 @@ void OnPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription&
     WriteSimState(f, "sim", sim_->SaveState());
     evaluator_->Save(f, "eval");
     if (learner_->carry_context())
-      WriteEpisodeRows(f, "loop/eval_returns", eval_returns_, EvalRowWidth());
+      WriteRows(f, "loop/eval_returns", eval_returns_, EvalRowWidth());
     if (test_evaluator_) {
-      WriteEpisodeRows(f, "loop/test_returns", test_returns_, TestRowWidth());
+      WriteRows(f, "loop/test_returns", test_returns_, TestRowWidth());
       test_evaluator_->Save(f, "test_eval");
     }
     learner_->Save(f, "learner");
@@ -274,9 +255,9 @@ void OnPolicyLoop::LoadCheckpoint(const std::string& path, const RunDescription&
   const sim::BatchSimState sim_state = ReadSimState(f, "sim", *sim_);
   std::vector<std::vector<double>> eval_returns, test_returns;
   if (learner_->carry_context())
-    eval_returns = ReadEpisodeRows(f, "loop/eval_returns", curve.size(), EvalRowWidth());
+    eval_returns = ReadRows(f, "loop/eval_returns", curve.size(), EvalRowWidth());
   if (test_evaluator_) {
-    test_returns = ReadEpisodeRows(f, "loop/test_returns", curve.size(), TestRowWidth());
+    test_returns = ReadRows(f, "loop/test_returns", curve.size(), TestRowWidth());
     test_evaluator_->Load(f, "test_eval");
   }
   learner_->Load(f, "learner");

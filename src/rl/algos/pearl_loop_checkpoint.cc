@@ -66,10 +66,9 @@ void PearlLoop::WriteState(h5::File& f) const {
   WriteRankZero(f, "loop/env_steps", std::vector<int64_t>{env_steps_});
   WriteCurve(f, "loop", curve_, test_params_.size());
   for (const char* name : {"loop/curve_steps", "loop/curve_returns"}) storage::MarkRankZero(f, name);
-  std::vector<double> returns;
-  for (const auto& r : eval_returns_) returns.insert(returns.end(), r.begin(), r.end());
-  WriteRankZero(f, "loop/eval_returns", returns,
-                {eval_returns_.size(), test_params_.size() * config_.loop.eval_episodes});
+  WriteRows(f, "loop/eval_returns", eval_returns_,
+            test_params_.size() * config_.loop.eval_episodes);
+  storage::MarkRankZero(f, "loop/eval_returns");
   evaluator_->Save(f, "eval", /*envs_are_learners=*/false);
 }
 
@@ -98,7 +97,7 @@ void PearlLoop::ReadState(const h5::File& f) {
   auto sim_params = ReadVector<double>(f, "loop/sim_params", {n});
   std::vector<EvalPoint> curve = ReadCurve(f, "loop", tests);
   const hsize_t per_eval = tests * config_.loop.eval_episodes;
-  const auto returns = ReadVector<double>(f, "loop/eval_returns", {curve.size(), per_eval});
+  auto eval_returns = ReadRows(f, "loop/eval_returns", curve.size(), per_eval);
   const sim::BatchSimState sim_state = ReadSimState(f, "sim", *sim_);
   learner_->Load(f, "learner");
   rl_->Load(f, "replay");
@@ -120,9 +119,7 @@ void PearlLoop::ReadState(const h5::File& f) {
   updates_ = updates;
   last_loss_ = last_loss;
   curve_ = std::move(curve);
-  eval_returns_.clear();
-  for (size_t i = 0; i < curve_.size(); ++i)
-    eval_returns_.emplace_back(returns.begin() + i * per_eval, returns.begin() + (i + 1) * per_eval);
+  eval_returns_ = std::move(eval_returns);
 }
 
 }  // namespace apb::rl
