@@ -34,7 +34,8 @@ BASELINES = {  # name -> (label, apb command, preset file suffix)
 META_DT = "Meta-DT"
 # the Meta-DT training families that are units: data/presets/meta_dt/<family>.toml, its datasets
 # and models serving every experiment of that [meta_train] (cheetah-vel: cheetah-vel, cheetah-dir)
-META_DT_FAMILIES = ("cheetah-vel", "test-cheetah-vel")
+META_DT_FAMILIES = ("cheetah-vel", "ant-goal", "ant-dir", "hopper-rand-params",
+                    "walker-rand-params", "test-cheetah-vel")
 EPISODE_STEPS = 200  # every family's horizon (apb.md §6)
 
 
@@ -111,7 +112,7 @@ def left_out(experiments, exp):
     family = backbone_name(experiments, exp)
     if not meta_dt_preset(family):
         out.append(f"{META_DT} (the training family {family} is not among the grid's Meta-DT "
-                   "families: only the cheetah pair's so far)")
+                   "families)")
     return "; ".join(out)
 
 

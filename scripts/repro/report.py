@@ -192,8 +192,7 @@ def not_in_grid(experiments):
     names = [e.name for e in experiments if not meta_dt_preset(backbone_name(experiments, e))]
     if names:
         clauses.append(f"{META_DT} on {', '.join(f'`{n}`' for n in names)} (their training "
-                       "families are not among the grid's Meta-DT families: only the cheetah "
-                       "pair's so far)")
+                       "families are not among the grid's Meta-DT families)")
     return ("Not in the grid: " + "; ".join(clauses) + "." if clauses else
             "Every baseline is a unit of the grid on every experiment.")
 

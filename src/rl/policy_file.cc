@@ -113,7 +113,8 @@ void SavePolicy(const std::string& path, const nn::ApbPolicy& policy, const Poli
 }
 
 void SaveLearnerPolicy(const std::string& path, const nn::ParamSet& actor,
-                       const LearnerPolicyInfo& info) {
+                       const LearnerPolicyInfo& info,
+                       const std::function<void(h5::File&)>& more) {
   const storage::CheckpointEntry entries[] = {
       {"actor", &const_cast<nn::ParamSet&>(actor), nullptr}};  // only read
   WriteAtomically(path, [&](const std::string& tmp) {
@@ -127,6 +128,7 @@ void SaveLearnerPolicy(const std::string& path, const nn::ParamSet& actor,
     f.WriteAttribute("/", "policy_hidden", Join(info.hidden));
     f.WriteAttribute("/", "task_family", info.family);
     f.WriteAttribute("/", "task_params", Join(info.params));
+    if (more) more(f);
     f.Close();
   });
 }

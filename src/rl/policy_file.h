@@ -3,11 +3,16 @@
 // `apb collect` and behaviour cloning read it.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "nn/apb_policy.h"
+
+namespace apb::h5 {
+class File;
+}
 
 namespace apb::rl {
 
@@ -34,8 +39,11 @@ struct LearnerPolicyInfo {
   std::string family;
   std::vector<double> params;  // the task parameter of each of its num_tasks tasks
 };
+// `more`, if given, writes what else the policy needs to act into the open file (VariBAD: its
+// belief encoder and input normalisers).
 void SaveLearnerPolicy(const std::string& path, const nn::ParamSet& actor,
-                       const LearnerPolicyInfo& info);
+                       const LearnerPolicyInfo& info,
+                       const std::function<void(h5::File&)>& more = {});
 // The attributes of such a file, sizes checked against the limits below and the file's size;
 // throws apb::Error naming the file if it has no policy_kind (an APB/TD3 actor's file) or a
 // bad attribute.

@@ -5,7 +5,7 @@
 // the belief carried across them, on the initial training tasks (the curve) and on the test
 // tasks: test_params, by default the OOD task(s) of test_family (by default `family`). Writes
 // DIR/config.toml, after every evaluation DIR/curve.csv, DIR/curve.h5 and DIR/policy.h5 (the
-// policy networks; the encoder and normalisers are in the checkpoint), and at the end
+// policy, the VAE with its belief encoder, the input normalisers and the config), and at the end
 // DIR/adaptation.csv (the test's episodes, rl/test_episodes_file.h) and DIR/eval_episodes.csv
 // (the training tasks' episodes one by one; the curve is their mean).
 #include <cstdio>

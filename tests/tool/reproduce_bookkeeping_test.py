@@ -97,13 +97,12 @@ class GridTest(unittest.TestCase):
         self.assertEqual([e.name for e in experiments], grid.PAPER)
         kinds = [u.kind for u in units]
         # 5 meta-trainings (cheetah-dir shares cheetah-vel's), 6 x 3 x 2 x 2 seed groups,
-        # 6 x (expert, APB-BC, full), 6 x 4 baselines x 3 seeds and VariBAD's 3 seeds on the
-        # cheetah pair (its only -ood presets); Meta-DT on the cheetah pair: one data unit
-        # (cheetah-vel's family) and 2 x 3 seeds; the 4 others' slots (VariBAD, Meta-DT)
+        # 6 x (expert, APB-BC, full), 6 x 5 baselines x 3 seeds; Meta-DT: one data unit per
+        # training family (cheetah-dir's is cheetah-vel's) and 6 x 3 seeds; no slot left
         self.assertEqual((kinds.count("meta"), kinds.count("adapt"), kinds.count("expert"),
                           kinds.count("bc"), kinds.count("baseline"), kinds.count("meta-dt-data"),
                           kinds.count("meta-dt"), kinds.count("slot")),
-                         (5, 72, 6, 12, 72 + 6, 1, 6, 4))
+                         (5, 72, 6, 12, 90, 5, 18, 0))
         ids = [u.id for u in units]
         self.assertEqual(ids[0], "meta-train/cheetah-vel")
         self.assertEqual(ids[1], "cheetah-vel/apb-param/seed1")
@@ -111,7 +110,10 @@ class GridTest(unittest.TestCase):
                         ids.index("cheetah-vel/bc/expert"))
         self.assertLess(ids.index("cheetah-dir/bc/full"), ids.index("cheetah-vel/maml/seed1"))
         self.assertLess(ids.index("cheetah-dir/varibad/seed3"), ids.index("meta-train/ant-goal"))
-        self.assertNotIn("ant-dir/varibad/seed1", ids)
+        self.assertEqual(by_id_of(units)["ant-dir/varibad/seed1"].preset_file,
+                         os.path.join(grid.ROOT, "data", "presets", "varibad", "ant-dir-ood.toml"))
+        self.assertEqual(by_id_of(units)["ant-dir/meta-dt/seed1"].deps, ["meta-dt-data/ant-dir"])
+        self.assertLess(ids.index("ant-dir/meta-dt/seed3"), ids.index("meta-train/hopper-rand-params"))
         self.assertEqual(by_id_of(units)["ant-dir/pearl/seed2"].preset_file,
                          os.path.join(grid.ROOT, "data", "presets", "pearl", "ant-dir-reduced.toml"))
         by_id = {u.id: u for u in units}
@@ -132,11 +134,9 @@ class GridTest(unittest.TestCase):
                              (["meta-dt-data/cheetah-vel"], "cheetah-vel", 2))
             self.assertEqual(u.preset_file, os.path.join(
                 grid.ROOT, "data", "presets", "meta_dt", "cheetah-vel.toml"))
-        self.assertNotIn("cheetah-vel/baselines", ids)
-        self.assertNotIn("ant-dir/meta-dt/seed1", ids)
-        self.assertIn("Meta-DT (the training family ant-dir", by_id["ant-dir/baselines"].detail)
-        self.assertIn("VariBAD (no data/presets/varibad/ant-dir-ood.toml)",
-                      by_id["ant-dir/baselines"].detail)
+        self.assertFalse([i for i in ids if i.endswith("/baselines")])  # nothing left out
+        self.assertEqual(by_id["walker-rand-params/meta-dt/seed3"].preset_file, os.path.join(
+            grid.ROOT, "data", "presets", "meta_dt", "walker-rand-params.toml"))
 
     def test_meta_dt_commands_and_budget(self):
         _, settings, units = grid.build("paper")

@@ -29,6 +29,22 @@ args=(varibad --preset "$work/small.toml" --tasks 3 --checkpoint-every 400 --see
 "$apb" "${args[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1 || {
   cat "$work/full.log"; fail "the uninterrupted run failed"; }
 grep -q "^test at step 2000 on point-reach" "$work/full.log" || fail "no test line on the OOD task"
+# policy.h5 alone can act: the policy, the VAE (its belief encoder) and the normalisers of the
+# end of the run (the last checkpoint's), and the learner's configuration
+/usr/bin/python3 - "$work/full/policy.h5" "$work/full/checkpoint.h5" <<'PY' || fail "policy.h5 is not the run's end"
+import sys, tomllib
+import h5py, numpy as np
+policy, ckpt = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r")
+pairs = {"actor/params": "learner/nn/policy/params", "vae/params": "learner/nn/vae/params",
+         "norm/obs": "learner/norm/obs", "norm/belief": "learner/norm/belief"}
+for mine, theirs in pairs.items():
+    names = sorted(policy[mine].keys())
+    assert names and names == sorted(ckpt[theirs].keys()), (mine, names)
+    for n in names:
+        assert np.array_equal(policy[mine][n][()], ckpt[theirs][n][()]), f"{mine}/{n}"
+config = tomllib.loads(policy.attrs["varibad_config"].decode())
+assert config["vae"]["encoder"]["hidden"] == 16 and config["policy_hidden"] == [16, 16], config
+PY
 
 
 same_as_full() {

@@ -305,11 +305,23 @@ void VaribadLearner::Load(const h5::File& f, const std::string& g) {
 
 // The policy alone (mean, log-std and value networks over [obs, μ, log σ²]); acting with it
 // needs the encoder and the normalisers, which only the checkpoint holds.
+// The policy file holds everything acting needs: the policy ("actor"), the VAE whose encoder
+// makes the belief ("vae"), the input normalisers and VariBAD's configuration as TOML.
 void VaribadLearner::SavePolicy(const std::string& path, const std::string& family,
                                 const std::vector<double>& params) const {
+  auto more = [&](h5::File& f) {
+    const storage::CheckpointEntry vae[] = {
+        {"vae", &const_cast<nn::ParamSet&>(vae_->params()), nullptr}};  // only read
+    storage::WriteCheckpointEntries(f, vae);
+    obs_norm_.Save(f, "norm/obs");
+    belief_norm_.Save(f, "norm/belief");
+    f.WriteAttribute("/", "varibad_config",
+                     ConfigToToml(config_, "the VariBAD learner's keys, tables relative to [varibad]"));
+  };
   SaveLearnerPolicy(path, policy_params_,
                     {"varibad-belief-policy", 1, in_dim_, dims_.act_dim, config_.policy_hidden,
-                     family, params});
+                     family, params},
+                    more);
 }
 
 std::unique_ptr<OnPolicyLoop> MakeVaribadLoop(const VaribadRunConfig& config) {
