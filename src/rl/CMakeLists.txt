@@ -36,6 +36,7 @@ add_library(apb_rl STATIC
   algos/ppo.cc
   algos/varibad_buffer.cc
   algos/varibad_encoder.cc
+  algos/varibad_decoder.cc
   algos/varibad_vae.cc
   algos/varibad_norm.cc
   algos/varibad.cc

@@ -24,15 +24,15 @@ VaribadVae::VaribadVae(const VaribadVaeConfig& config, int obs_dim, int act_dim,
       obs_dim_(obs_dim),
       act_dim_(act_dim),
       encoder_(params_, "encoder", config.encoder, obs_dim, act_dim, params_.AddGroup("encoder")) {
-  const int64_t in = config_.encoder.latent + obs_dim + act_dim + (config_.decode_state ? 0 : obs_dim);
+  const int64_t x_dim = obs_dim + act_dim + (config_.decode_state ? 0 : obs_dim);
   const int64_t out = config_.decode_state ? obs_dim : 1;
-  decoder_ = std::make_unique<nn::Mlp>(params_, "decoder", 1, MlpDims(in, config_.decoder_hidden, out),
-                                       nn::Activation::kRelu, nn::Activation::kNone,
-                                       params_.AddGroup("decoder"));
+  decoder_ = std::make_unique<PairDecoder>(params_, "decoder", config_.encoder.latent, x_dim,
+                                           config_.decoder_hidden, out,
+                                           params_.AddGroup("decoder"));
   params_.Allocate();
   Rng init(seed, kInitStream);
   encoder_.Init(init);
-  decoder_->InitFanInUniform(0, init);
+  decoder_->mlp().InitFanInUniform(0, init);
   adam_ = std::make_unique<nn::Adam>(params_, AdamWithLr(config_.learning_rate));
 }
 
@@ -88,8 +88,7 @@ void VaribadVae::Kl(int64_t steps, int64_t batch, const VaeSample& sample, VaeLo
 // Decodes every (ELBO term, step) pair of the sample from its reparameterised latent.
 void VaribadVae::Decode(const TrajectoryBatch& tb, const VaeSample& sample, VaeLoss& loss) {
   const int64_t batch = tb.batch, latent = config_.encoder.latent, e_n = sample.elbos;
-  const int64_t d_n = sample.decodes, be = batch * e_n, bed = be * d_n;
-  const int64_t in = decoder_->in_dim(), out = decoder_->out_dim();
+  const int64_t d_n = sample.decodes, be = batch * e_n, bed = be * d_n, rows = tb.steps * batch;
   z_mean_.resize(be, latent);
   z_log_std_.resize(be, latent);
   z_.resize(be, latent);
@@ -101,22 +100,23 @@ void VaribadVae::Decode(const TrajectoryBatch& tb, const VaeSample& sample, VaeL
     }
   const nn::DiagGaussian zg{nn::View(z_mean_), nn::View(z_log_std_)};
   nn::GaussianSample(zg, nn::View(sample.eps), nn::View(z_));
-  dec_in_.resize(bed, in);
-  for (int64_t i = 0; i < bed; ++i) {
-    const int64_t b = i / (e_n * d_n), row = sample.decode_j[i] * batch + b;
-    float* dst = dec_in_.row(i).data();
-    dst = std::copy_n(z_.row(i / d_n).data(), latent, dst);
-    if (!config_.decode_state) dst = std::copy_n(tb.next_obs.data() + row * obs_dim_, obs_dim_, dst);
-    dst = std::copy_n(tb.obs.data() + row * obs_dim_, obs_dim_, dst);
-    std::copy_n(tb.action.data() + row * act_dim_, act_dim_, dst);
+  // the decoder's inputs but z, once per step: [s_{j+1}, s_j, a_j] or [s_j, a_j]
+  dec_x_.resize(rows, (config_.decode_state ? 1 : 2) * obs_dim_ + act_dim_);
+  for (int64_t r = 0; r < rows; ++r) {
+    float* dst = dec_x_.row(r).data();
+    if (!config_.decode_state) dst = std::copy_n(tb.next_obs.data() + r * obs_dim_, obs_dim_, dst);
+    dst = std::copy_n(tb.obs.data() + r * obs_dim_, obs_dim_, dst);
+    std::copy_n(tb.action.data() + r * act_dim_, act_dim_, dst);
   }
-  if (dec_cache_.capacity < bed) dec_cache_ = decoder_->MakeCache(bed);
-  decoder_->Forward(nn::View(dec_in_), bed, dec_cache_);
-  const nn::ConstMatrixView pred = decoder_->Output(dec_cache_, bed);
+  dec_step_.resize(bed);
+  for (int64_t i = 0; i < bed; ++i) dec_step_[i] = sample.decode_j[i] * batch + i / (e_n * d_n);
+  const nn::ConstMatrixView pred =
+      decoder_->Forward(nn::View(z_), nn::View(dec_x_), dec_step_, d_n);
+  const int64_t out = pred.cols;
   d_pred_.resize(bed, out);
   double rec = 0.0;
   for (int64_t i = 0; i < bed; ++i) {
-    const int64_t row = sample.decode_j[i] * batch + i / (e_n * d_n);
+    const int64_t row = dec_step_[i];
     const float* target = config_.decode_state ? tb.next_obs.data() + row * obs_dim_ : &tb.reward[row];
     for (int64_t k = 0; k < out; ++k) {
       const double err = double(pred.Row(i)[k]) - target[k];
@@ -125,11 +125,8 @@ void VaribadVae::Decode(const TrajectoryBatch& tb, const VaeSample& sample, VaeL
     }
   }
   loss.reconstruction = rec;
-  d_dec_in_.resize(bed, in);
-  nn::MatrixView d_in = nn::View(d_dec_in_);
-  decoder_->Backward(nn::View(dec_in_), nn::View(d_pred_), bed, dec_cache_, 1.0f, true, &d_in);
-  d_z_.setZero(be, latent);
-  for (int64_t i = 0; i < bed; ++i) d_z_.row(i / d_n) += d_dec_in_.row(i).head(latent);
+  d_z_.resize(be, latent);
+  decoder_->Backward(nn::View(d_pred_), nn::View(d_z_));
   d_z_mean_.setZero(be, latent);
   d_z_log_std_.setZero(be, latent);
   nn::GaussianSampleBackward(zg, nn::View(sample.eps), nn::View(d_z_),

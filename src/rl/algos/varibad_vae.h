@@ -18,6 +18,7 @@
 #include "nn/adam.h"
 #include "nn/mlp.h"
 #include "rl/algos/varibad_buffer.h"
+#include "rl/algos/varibad_decoder.h"
 #include "rl/algos/varibad_encoder.h"
 
 namespace apb::rl {
@@ -76,7 +77,7 @@ class VaribadVae {
   const VaribadEncoder& encoder() const { return encoder_; }
   nn::ParamSet& params() { return params_; }
   nn::Adam& adam() { return *adam_; }
-  const nn::Mlp& decoder() const { return *decoder_; }
+  const nn::Mlp& decoder() const { return decoder_->mlp(); }
   const VaribadVaeConfig& config() const { return config_; }
 
  private:
@@ -87,16 +88,17 @@ class VaribadVae {
   int obs_dim_, act_dim_;
   nn::ParamSet params_;
   VaribadEncoder encoder_;
-  std::unique_ptr<nn::Mlp> decoder_;
+  std::unique_ptr<PairDecoder> decoder_;
   std::unique_ptr<nn::Adam> adam_;
   // workspace, grown to the largest batch seen
   VaribadEncoderCache enc_cache_;
-  nn::MlpCache dec_cache_;
   TrajectoryBatch batch_;
   nn::RowMatrix mean_, log_std_, d_mean_, d_log_std_, d_beliefs_;  // ((T+1)*B x .)
   nn::RowMatrix kl_, d_kl_, d_q_mean_, d_q_log_std_;               // (T*B x .)
   nn::RowMatrix z_mean_, z_log_std_, z_, d_z_, d_z_mean_, d_z_log_std_;  // (B*E x latent)
-  nn::RowMatrix dec_in_, d_dec_in_, d_pred_;                        // (B*E*D x .)
+  nn::RowMatrix dec_x_;                // (T*B x decoder inputs but z): every step's
+  std::vector<int64_t> dec_step_;       // (B*E*D): the step row of each decoded pair
+  nn::RowMatrix d_pred_;                // (B*E*D x .)
 };
 
 }  // namespace apb::rl
