@@ -33,6 +33,7 @@ import torch.nn.functional as F
 OBS, ACT, LATENT = 17, 6, 5
 TASKS, META_BATCH, BATCH, CONTEXT = 30, 16, 256, 100
 GAMMA, TAU, LR, SCALE, KL_LAMBDA, REG = 0.99, 0.005, 3e-4, 5.0, 0.1, 1e-3
+WARMUP_SECONDS = 3.0
 
 
 def mlp(sizes):
@@ -122,6 +123,14 @@ class Pearl:
 def measure(threads, seconds):
     torch.set_num_threads(threads)
     torch.manual_seed(0)
+    # warm up on a throwaway model, by time: a process's first model ran its first seconds up
+    # to 5x slower and never quite caught up with a second one (at 1 thread: 0.8-1.5 updates/s
+    # at first, 3.7-4.2 later, the next model 4.6: glibc's allocator settling in)
+    w = Pearl()
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < WARMUP_SECONDS:
+        w.update()
+    del w
     p = Pearl()
     for _ in range(3):
         p.update()
