@@ -17,11 +17,15 @@ double SecondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// A table of uniform random actions, cycled through, so drawing them costs nothing in the loop.
-std::vector<float> ActionTable(int rows, int act_dim, uint64_t seed) {
+// A table of random actions (MeasureBatch's distribution), cycled through, so drawing them
+// costs nothing in the loop.
+std::vector<float> ActionTable(int rows, int act_dim, uint64_t seed, double action_std) {
   Rng rng(seed, 0xac7);
   std::vector<float> table(static_cast<size_t>(rows) * act_dim);
-  for (float& a : table) a = static_cast<float>(rng.Uniform(-1.0, 1.0));
+  for (float& a : table) {
+    const double x = action_std > 0 ? rng.Normal() * action_std : rng.Uniform(-1.0, 1.0);
+    a = static_cast<float>(std::clamp(x, -1.0, 1.0));
+  }
   return table;
 }
 
@@ -30,13 +34,14 @@ constexpr int kTableSteps = 64;
 }  // namespace
 
 ThroughputResult MeasureBatch(const std::string& family, int num_envs, int num_threads,
-                              double seconds, uint64_t seed) {
+                              double seconds, uint64_t seed, double action_std) {
   const TaskFamily& f = GetFamily(family);
   Rng task_rng(seed, 0x7a5c);
   BatchSim sim({.family = family, .params = f.SampleTrainParams(num_envs, task_rng), .seed = seed,
                 .num_threads = num_threads});
   const size_t row = static_cast<size_t>(num_envs) * sim.act_dim();
-  const std::vector<float> table = ActionTable(kTableSteps * num_envs, sim.act_dim(), seed);
+  const std::vector<float> table =
+      ActionTable(kTableSteps * num_envs, sim.act_dim(), seed, action_std);
   auto step = [&](long k) {
     sim.Step({table.data() + (k % kTableSteps) * row, row}, num_envs, sim.act_dim());
   };
@@ -56,7 +61,8 @@ ThroughputResult MeasureBatch(const std::string& family, int num_envs, int num_t
 
 namespace {
 
-ThroughputResult RawLoop(const std::string& family, double seconds, uint64_t seed) {
+ThroughputResult RawLoop(const std::string& family, double seconds, uint64_t seed,
+                         double action_std) {
   const TaskFamily& f = GetFamily(family);
   Rng rng(seed, 0);
   const double param = f.SampleTrainParams(1, rng)[0];
@@ -67,7 +73,7 @@ ThroughputResult RawLoop(const std::string& family, double seconds, uint64_t see
   DataPtr data = MakeData(*m);
   mjData* d = data.get();
   const int nu = m->nu, frame_skip = f.FrameSkip(), horizon = f.Horizon();
-  const std::vector<float> table = ActionTable(kTableSteps, nu, seed);
+  const std::vector<float> table = ActionTable(kTableSteps, nu, seed, action_std);
   auto reset = [&] {
     mj_resetData(m, d);
     f.ResetState(*m, rng, d);
@@ -101,12 +107,13 @@ ThroughputResult RawLoop(const std::string& family, double seconds, uint64_t see
 }  // namespace
 
 ThroughputResult MeasureRawStep(const std::string& family, double seconds, uint64_t seed,
-                                int num_copies) {
-  if (num_copies <= 1) return RawLoop(family, seconds, seed);
+                                int num_copies, double action_std) {
+  if (num_copies <= 1) return RawLoop(family, seconds, seed, action_std);
   std::vector<ThroughputResult> parts(num_copies);
   std::vector<std::thread> threads;
   for (int c = 0; c < num_copies; ++c)
-    threads.emplace_back([&, c] { parts[c] = RawLoop(family, seconds, seed + 1000 * c); });
+    threads.emplace_back(
+        [&, c] { parts[c] = RawLoop(family, seconds, seed + 1000 * c, action_std); });
   for (auto& t : threads) t.join();
   ThroughputResult sum;
   for (const auto& p : parts) {

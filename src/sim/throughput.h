@@ -14,16 +14,19 @@ struct ThroughputResult {
 };
 
 // Steps a BatchSim of `num_envs` environments (task parameters from the family's training
-// sampler) with uniform random actions for at least `seconds`, after a short warm-up.
+// sampler) with random actions for at least `seconds`, after a short warm-up. The actions are
+// uniform in [-1, 1], or with action_std > 0 Gaussian N(0, action_std^2) clipped to [-1, 1]:
+// what a fresh Gaussian policy sends (a std of 1 puts a third of them at the bounds, and a
+// body driven at its limits makes MuJoCo's solver work harder).
 ThroughputResult MeasureBatch(const std::string& family, int num_envs, int num_threads,
-                              double seconds, uint64_t seed = 0);
+                              double seconds, uint64_t seed = 0, double action_std = 0.0);
 
 // The same work with bare MuJoCo calls on one environment: write ctrl, frame_skip mj_steps,
 // and a reset (mj_resetData + reset noise + mj_forward) when an episode ends; nothing else.
 // With num_copies > 1, that many independent raw loops run at once on their own threads and
 // their rates add up: the raw limit under the same load as a num_copies-thread batch.
 ThroughputResult MeasureRawStep(const std::string& family, double seconds, uint64_t seed = 0,
-                                int num_copies = 1);
+                                int num_copies = 1, double action_std = 0.0);
 
 // batched ÷ (threads × raw ÷ frame_skip): 1.0 means the batch adds no overhead to MuJoCo and
 // scales perfectly over threads.

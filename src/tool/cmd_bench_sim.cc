@@ -21,6 +21,7 @@ struct BenchSimOptions {
   std::vector<int> threads = {1, 2};
   double seconds = 1.0;  // per measurement
   int reps = 3;          // medians over repetitions
+  double action_std = 0;  // 0: uniform actions in [-1, 1]; else N(0, std^2) clipped
 };
 
 double Median(std::vector<double> v) {
@@ -35,6 +36,7 @@ void Validate(BenchSimOptions& o) {
   if (o.num_envs < 1) throw Error("--envs must be >= 1");
   if (o.seconds <= 0) throw Error("--seconds must be > 0");
   if (o.reps < 1) throw Error("--reps must be >= 1");
+  if (!(o.action_std >= 0)) throw Error("--action-std must be >= 0");
   for (int t : o.threads)
     if (t < 1) throw Error("--threads values must be >= 1");
 }
@@ -43,7 +45,11 @@ void Run(BenchSimOptions o) {
   Validate(o);
   std::printf("# apb bench-sim: %d envs, threads", o.num_envs);
   for (int t : o.threads) std::printf(" %d", t);
-  std::printf(", %.2f s per measurement, median of %d reps\n", o.seconds, o.reps);
+  char actions[64] = "uniform in [-1, 1]";
+  if (o.action_std > 0)
+    std::snprintf(actions, sizeof actions, "N(0, %g^2) clipped to [-1, 1]", o.action_std);
+  std::printf(", %.2f s per measurement, median of %d reps, actions %s\n", o.seconds, o.reps,
+              actions);
   std::printf("# ratio@t = batched / (t x raw / frame_skip), raw = the single-env mj_step loop;\n");
   std::printf("# load@t = batched / (t raw loops run at once): the same ratio with every core busy\n");
   std::printf("%-20s %12s", "family", "raw env-st/s");
@@ -56,14 +62,16 @@ void Run(BenchSimOptions o) {
     std::vector<std::vector<double>> batch(nt), ratio(nt), load(nt);
     for (int rep = 0; rep < o.reps; ++rep) {
       // raw and batched runs interleaved, so machine noise hits both alike
-      const sim::ThroughputResult r = sim::MeasureRawStep(family, o.seconds, rep);
+      const sim::ThroughputResult r =
+          sim::MeasureRawStep(family, o.seconds, rep, 1, o.action_std);
       raw.push_back(r.env_steps_per_s);
       for (size_t k = 0; k < nt; ++k) {
         const int t = o.threads[k];
-        const auto b = sim::MeasureBatch(family, o.num_envs, t, o.seconds, rep);
+        const auto b = sim::MeasureBatch(family, o.num_envs, t, o.seconds, rep, o.action_std);
         batch[k].push_back(b.env_steps_per_s);
         ratio[k].push_back(sim::BatchEfficiency(b, r, t));
-        const auto raw_t = t == 1 ? r : sim::MeasureRawStep(family, o.seconds, rep, t);
+        const auto raw_t =
+            t == 1 ? r : sim::MeasureRawStep(family, o.seconds, rep, t, o.action_std);
         load[k].push_back(b.env_steps_per_s / raw_t.env_steps_per_s);
       }
       if (progress) std::fprintf(stderr, "\r%s: rep %d/%d ", family.c_str(), rep + 1, o.reps);
@@ -88,6 +96,10 @@ void RegisterBenchSim(CLI::App& app) {
   cmd->add_option("--threads", opts->threads, "thread counts to measure")->capture_default_str();
   cmd->add_option("--seconds", opts->seconds, "seconds per measurement")->capture_default_str();
   cmd->add_option("--reps", opts->reps, "repetitions (medians are printed)")->capture_default_str();
+  cmd->add_option("--action-std", opts->action_std,
+                  "Gaussian actions of this std, clipped to [-1, 1], as a fresh Gaussian policy "
+                  "sends (default 0: uniform in [-1, 1])")
+      ->capture_default_str();
   cmd->callback([opts] { Run(*opts); });
 }
 
