@@ -303,10 +303,9 @@ void VaribadLearner::Load(const h5::File& f, const std::string& g) {
   UnpackStates(ReadVector<uint64_t>(f, g + "/rng/vae", {4}), std::span<Rng>(&vae_rng_, 1));
 }
 
-// The policy alone (mean, log-std and value networks over [obs, μ, log σ²]); acting with it
-// needs the encoder and the normalisers, which only the checkpoint holds.
-// The policy file holds everything acting needs: the policy ("actor"), the VAE whose encoder
-// makes the belief ("vae"), the input normalisers and VariBAD's configuration as TOML.
+// The policy file holds everything acting needs: the policy ("actor": mean, log-std and value
+// networks over [obs, μ, log σ²]), the VAE whose encoder makes the belief ("vae"), the input
+// normalisers and VariBAD's configuration as TOML.
 void VaribadLearner::SavePolicy(const std::string& path, const std::string& family,
                                 const std::vector<double>& params) const {
   auto more = [&](h5::File& f) {
@@ -315,8 +314,8 @@ void VaribadLearner::SavePolicy(const std::string& path, const std::string& fami
     storage::WriteCheckpointEntries(f, vae);
     obs_norm_.Save(f, "norm/obs");
     belief_norm_.Save(f, "norm/belief");
-    f.WriteAttribute("/", "varibad_config",
-                     ConfigToToml(config_, "the VariBAD learner's keys, tables relative to [varibad]"));
+    const char* header = "the VariBAD learner's keys, tables relative to [varibad]";
+    f.WriteAttribute("/", "varibad_config", ConfigToToml(config_, header));
   };
   SaveLearnerPolicy(path, policy_params_,
                     {"varibad-belief-policy", 1, in_dim_, dims_.act_dim, config_.policy_hidden,
