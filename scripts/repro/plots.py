@@ -10,6 +10,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 COLORS = {"apb": "tab:blue", "scratch": "tab:orange", "random": "tab:green"}
+# Figure 5's baselines, by label, away from APB's blue
+BASELINE_COLORS = {"MAML-TRPO": "tab:red", "ANIL": "tab:purple", "CAVIA": "tab:brown",
+                   "PEARL": "tab:olive", "VariBAD": "tab:cyan", "Meta-DT": "tab:pink"}
 STYLES = {"param": "-", "action": "--"}
 
 
@@ -40,6 +43,33 @@ def curves(panels, path, xlabel="environment steps on the OOD task"):
         ax.set_title(title, fontsize=10)
         ax.set_xlabel(xlabel, fontsize=8)
         ax.set_ylabel("evaluation return", fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    _save(fig, path)
+
+
+def baselines(panels, path):
+    """Figure 5. panels: [(title, apb, [(label, BaselineSeeds)])]: APB's adaptation curve
+    (label, Curves, or None) and each baseline's OOD test curve on one axis of OOD environment
+    steps, symmetric-log so that a few test episodes (10^2-10^3 steps) and 50 gradient steps
+    (10^5) both show; mean ± one std over seeds."""
+    fig, axes = _panels(len(panels), width=4.6)
+    for ax, (title, apb, lines) in zip(axes, panels):
+        if apb is not None:
+            label, c = apb
+            m, s = c.returns.mean(axis=1), c.returns.std(axis=1)
+            ax.plot(c.steps, m, color=COLORS["apb"], lw=2, label=f"{label} ({c.seeds} seeds)")
+            ax.fill_between(c.steps, m - s, m + s, alpha=0.15, color=COLORS["apb"])
+        for label, b in lines:
+            m, s = b.returns.mean(axis=1), b.returns.std(axis=1)
+            color = BASELINE_COLORS.get(label, "tab:gray")
+            ax.plot(b.steps, m, "o-", ms=3, color=color,
+                    label=f"{label} ({b.returns.shape[1]} seeds)")
+            ax.fill_between(b.steps, m - s, m + s, alpha=0.15, color=color)
+        ax.set_xscale("symlog", linthresh=1000)
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("environment steps on the OOD task (symlog)", fontsize=8)
+        ax.set_ylabel("return", fontsize=8)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     _save(fig, path)

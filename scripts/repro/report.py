@@ -13,8 +13,8 @@ from .grid import (BASELINES, META_DT, METHODS, PROTOCOLS, backbone_name, baseli
 
 FIG5 = [(m, label) for m, (label, _, _) in BASELINES.items()] + [("meta-dt", META_DT)]
 
-FIG = {"fig4": "repro_fig4.png", "fig4_both": "repro_fig4_both.png", "fig6": "repro_fig6.png",
-       "fig7": "repro_fig7.png", "meta": "repro_meta.png"}
+FIG = {"fig4": "repro_fig4.png", "fig4_both": "repro_fig4_both.png", "fig5": "repro_fig5.png",
+       "fig6": "repro_fig6.png", "fig7": "repro_fig7.png", "meta": "repro_meta.png"}
 
 
 def num(x, digits=1, sign=False):
@@ -153,14 +153,15 @@ def status_table(datas, results, seeds, experiments):
     return out
 
 
-def fig5_section(datas, results):
-    out = []
+def fig5_section(datas, results, figures_dir):
+    out, panels = [], []
     for d in datas:
-        rows = []
+        rows, lines = [], []
         for m, label in FIG5:
             b = results_io.baseline(results, d.exp.name, m)
             if b is None:
                 continue
+            lines.append((label, b))
             test = (f"{num(np.mean(b.before))} → {num(np.mean(b.after))} after "
                     f"{b.ood_steps:,} OOD steps" if b.ood_steps else "posterior, no gradient")
             budget = b.records[0].get("budget") or \
@@ -176,7 +177,15 @@ def fig5_section(datas, results):
                 "(mean over seeds) | budget (the presets say how it relates to the reference's) |",
                 "|---|---|---|---|---|", *rows, "",
                 f"For comparison: {apb}.", ""]
-    return out or ["No baseline unit is finished yet."]
+        panels.append((title(d.exp), (f"APB, {p}", d.curves[("apb", p)]) if p else None, lines))
+    if not panels:
+        return ["No baseline unit is finished yet."]
+    plots.baselines(panels, os.path.join(figures_dir, FIG["fig5"]))
+    return out + ["Figure 5 below: each baseline's test on the OOD task against the environment "
+                  "steps it had spent there before each point (test-time gradient steps' batches; "
+                  "earlier episodes, so a method's first episode sits at 0), next to APB's "
+                  "adaptation curve at its better protocol; mean ± one std over seeds.", "",
+                  f"![Figure 5: meta-RL baselines next to APB](figures/{FIG['fig5']})"]
 
 
 def not_in_grid(experiments):
@@ -317,7 +326,7 @@ def build(results, experiments, settings, figures_dir):
           "`meta-dt-data/<family>`) is trained offline on its family's datasets and runs "
           "successive episodes on the OOD task, the first zero-shot, the others prompted by "
           "its own earlier ones (the test column: the first → the last). "
-          f"{not_in_grid(experiments)}", "", *fig5_section(datas, results), "",
+          f"{not_in_grid(experiments)}", "", *fig5_section(datas, results, figures_dir), "",
           "### Figure 6: behaviour cloning", "",
           "Per seed the mean return of its evaluation episodes at H_eval; mean over seeds with "
           "a Student-t 95% interval, the difference with the bootstrap interval as above.", "",

@@ -83,45 +83,58 @@ class BaselineSeeds:
     after: np.ndarray    # (seeds,) OOD return at the end of its test protocol
     ood_steps: int       # environment steps spent on each OOD task by the test (0: none)
     records: list
+    # the test as a curve: steps (points,) of OOD experience before each evaluated return
+    # (gradient steps' batches; earlier episodes), returns (points x seeds)
+    steps: np.ndarray = None
+    returns: np.ndarray = None
+
+
+def _test_curve(folder):
+    """(OOD steps before each point, its return (mean over the OOD tasks), the test's OOD steps
+    in all) of one baseline seed:
+    apb maml's test-time gradient steps (ood_curve.csv: env_steps already spent), apb meta-dt's
+    successive episodes (ood_curve.csv with an episode column, 0 the zero-shot one), apb pearl's
+    and apb varibad's consecutive episodes at their last evaluation (adaptation.csv: test_steps
+    at each episode's end)."""
+    ood = os.path.join(folder, "ood_curve.csv")
+    if os.path.exists(ood) and "episode" in read_rows(ood)[0]:
+        horizon = int(store.read_unit_json(folder)["test"]["horizon"])
+        points = {int(r["episode"]) * horizon: [float(r["return"])] for r in read_rows(ood)}
+        total = len(points) * horizon
+    elif os.path.exists(ood):
+        points = {}
+        for r in read_rows(ood):
+            points.setdefault(int(r["env_steps"]), []).append(float(r["mean_return"]))
+        total = max(points)  # the last gradient step's batches
+    else:
+        rows = read_rows(os.path.join(folder, "adaptation.csv"))
+        final = max(int(r["train_env_steps"]) for r in rows)
+        per_episode = {}
+        for r in rows:
+            if int(r["train_env_steps"]) == final:
+                per_episode.setdefault(int(r["episode"]), []).append(r)
+        points = {int(rs[0]["test_steps"]) // int(rs[0]["episode"]) * (e - 1):
+                  [float(r["return"]) for r in rs] for e, rs in per_episode.items()}
+        total = max(int(rs[0]["test_steps"]) for rs in per_episode.values())
+    steps = np.array(sorted(points))
+    return steps, np.array([np.mean(points[k]) for k in steps]), total
 
 
 def baseline(results, experiment, method):
-    """The finished seeds of one baseline, or None. apb maml: its test-time curve on the OOD
-    task(s) (ood_curve.csv, mean over the OOD tasks at gradient step 0 and at the last);
-    apb meta-dt: its test's successive episodes on the OOD task (ood_curve.csv, the zero-shot
-    episode and the last prompted one); apb pearl and apb varibad: the last evaluation's
-    consecutive episodes on the OOD task(s) (adaptation.csv, mean over the OOD tasks of the
-    first episode and of the last)."""
+    """The finished seeds of one baseline, or None: each seed's test on the OOD task(s) as a
+    curve (_test_curve), its first point (`before`: before any test-time gradient step, or the
+    first episode) and its last (`after`)."""
     folders = finished(os.path.join(results, experiment, method, "seed*"))
     if not folders:
         return None
-    before, after, ood_steps = [], [], 0
-    for folder in folders:
-        ood = os.path.join(folder, "ood_curve.csv")
-        if os.path.exists(ood) and "episode" in read_rows(ood)[0]:  # apb meta-dt test
-            rows = sorted(read_rows(ood), key=lambda r: int(r["episode"]))
-            before.append(float(rows[0]["return"]))
-            after.append(float(rows[-1]["return"]))
-            horizon = store.read_unit_json(folder)["test"]["horizon"]
-            ood_steps = max(ood_steps, len(rows) * int(horizon))
-        elif os.path.exists(ood):
-            rows = read_rows(ood)
-            last = max(int(r["gradient_steps"]) for r in rows)
-            at = lambda k: [float(r["mean_return"]) for r in rows if int(r["gradient_steps"]) == k]
-            before.append(np.mean(at(0)))
-            after.append(np.mean(at(last)))
-            ood_steps = max(int(r["env_steps"]) for r in rows)
-        else:
-            rows = read_rows(os.path.join(folder, "adaptation.csv"))
-            final = max(int(r["train_env_steps"]) for r in rows)
-            rows = [r for r in rows if int(r["train_env_steps"]) == final]
-            last = max(int(r["episode"]) for r in rows)
-            at = lambda k: [float(r["return"]) for r in rows if int(r["episode"]) == k]
-            before.append(np.mean(at(1)))
-            after.append(np.mean(at(last)))
-            ood_steps = max(int(r["test_steps"]) for r in rows)
-    return BaselineSeeds(np.array(before), np.array(after), ood_steps,
-                         [store.read_unit_json(f) for f in folders])
+    curves = [_test_curve(f) for f in folders]
+    steps = curves[0][0]
+    for f, (s, _, _) in zip(folders, curves):
+        if not np.array_equal(s, steps):
+            raise ValueError(f"{f}: its OOD test's steps differ from {folders[0]}'s")
+    returns = np.stack([r for _, r, _ in curves], axis=1)
+    return BaselineSeeds(returns[0], returns[-1], max(t for _, _, t in curves),
+                         [store.read_unit_json(f) for f in folders], steps, returns)
 
 
 def read_rows(path):

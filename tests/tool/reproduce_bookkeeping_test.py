@@ -316,6 +316,26 @@ class MetaDtStateTest(unittest.TestCase):
                                   store.UNIT_JSON: json.dumps({"test": {"horizon": 200}})})
         b = results_io.baseline(self.ctx.results, "test-cheetah-vel", "meta-dt")
         self.assertEqual((list(b.before), list(b.after), b.ood_steps), ([-3.0], [-1.5], 600))
+        self.assertEqual((list(b.steps), b.returns[:, 0].tolist()), ([0, 200, 400], [-3, -2, -1.5]))
+
+    def test_figure5_curves_of_gradient_steps_and_of_episodes(self):
+        # apb maml: two OOD tasks per gradient step, averaged; x = the batches spent before
+        maml = os.path.join(self.ctx.results, "test-cheetah-vel", "maml", "seed1")
+        store.write_unit(maml, {"ood_curve.csv": "param,gradient_steps,env_steps,mean_return\n"
+                                "-2,0,0,-10\n-1,0,0,-20\n-2,1,4000,-4\n-1,1,4000,-6\n",
+                                store.UNIT_JSON: "{}"})
+        b = results_io.baseline(self.ctx.results, "test-cheetah-vel", "maml")
+        self.assertEqual((list(b.steps), b.returns[:, 0].tolist(), b.ood_steps),
+                         ([0, 4000], [-15, -5], 4000))
+        # apb varibad / pearl: the last evaluation's episodes; x = the earlier episodes' steps
+        varibad = os.path.join(self.ctx.results, "test-cheetah-vel", "varibad", "seed1")
+        rows = "train_env_steps,test_param,episode,test_steps,return\n0,-2,1,200,-90\n" \
+               "0,-2,2,400,-80\n800,-2,1,200,-9\n800,-2,2,400,-7\n"
+        store.write_unit(varibad, {"adaptation.csv": rows, store.UNIT_JSON: "{}"})
+        b = results_io.baseline(self.ctx.results, "test-cheetah-vel", "varibad")
+        self.assertEqual((list(b.steps), b.returns[:, 0].tolist(), b.ood_steps),
+                         ([0, 200], [-9, -7], 400))
+        self.assertEqual((list(b.before), list(b.after)), ([-9.0], [-7.0]))
 
 
 class ProvenanceTest(unittest.TestCase):

@@ -210,7 +210,7 @@ for row in "| MAML-TRPO | 1 | " "| ANIL | 1 | " "| CAVIA | 1 | " "| PEARL | 1 | 
 done
 [[ $(grep -c "^| Meta-DT | 1 | .* → .* after 600 OOD steps | 300 world-model and 1,000 transformer updates" \
      "$work/doc.md") == 2 ]] || fail "no Figure 5 row of Meta-DT on both experiments"
-for f in repro_fig4.png repro_fig4_both.png repro_fig6.png repro_fig7.png repro_meta.png; do
+for f in repro_fig4.png repro_fig4_both.png repro_fig5.png repro_fig6.png repro_fig7.png repro_meta.png; do
   [[ -s "$work/fig/$f" ]] || fail "figure $f not written"
 done
 echo "reproduce_test: passed"
