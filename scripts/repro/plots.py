@@ -31,20 +31,29 @@ def _save(fig, path):
     plt.close(fig)
 
 
+def _band(ax, steps, returns, color, label, fmt="-", alpha=0.15, **line):
+    """The mean over seeds (returns: points x seeds) as a line, ± one std as a band."""
+    m, s = returns.mean(axis=1), returns.std(axis=1)
+    ax.plot(steps, m, fmt, color=color, label=label, **line)
+    ax.fill_between(steps, m - s, m + s, alpha=alpha, color=color)
+
+
+def _decorate(ax, title, xlabel, ylabel):
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel(xlabel, fontsize=8)
+    ax.set_ylabel(ylabel, fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+
+
 def curves(panels, path, xlabel="environment steps on the OOD task"):
     """panels: [(title, [(label, method, protocol, Curves)])]"""
     fig, axes = _panels(len(panels))
     for ax, (title, lines) in zip(axes, panels):
         for label, method, protocol, c in lines:
-            m, s = c.returns.mean(axis=1), c.returns.std(axis=1)
-            ax.plot(c.steps, m, STYLES.get(protocol, "-"), color=COLORS.get(method),
-                    label=f"{label} ({c.seeds} seeds)")
-            ax.fill_between(c.steps, m - s, m + s, alpha=0.15, color=COLORS.get(method))
-        ax.set_title(title, fontsize=10)
-        ax.set_xlabel(xlabel, fontsize=8)
-        ax.set_ylabel("evaluation return", fontsize=8)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+            _band(ax, c.steps, c.returns, COLORS.get(method), f"{label} ({c.seeds} seeds)",
+                  STYLES.get(protocol, "-"))
+        _decorate(ax, title, xlabel, "evaluation return")
     _save(fig, path)
 
 
@@ -57,21 +66,12 @@ def baselines(panels, path):
     for ax, (title, apb, lines) in zip(axes, panels):
         if apb is not None:
             label, c = apb
-            m, s = c.returns.mean(axis=1), c.returns.std(axis=1)
-            ax.plot(c.steps, m, color=COLORS["apb"], lw=2, label=f"{label} ({c.seeds} seeds)")
-            ax.fill_between(c.steps, m - s, m + s, alpha=0.15, color=COLORS["apb"])
+            _band(ax, c.steps, c.returns, COLORS["apb"], f"{label} ({c.seeds} seeds)", lw=2)
         for label, b in lines:
-            m, s = b.returns.mean(axis=1), b.returns.std(axis=1)
-            color = BASELINE_COLORS.get(label, "tab:gray")
-            ax.plot(b.steps, m, "o-", ms=3, color=color,
-                    label=f"{label} ({b.returns.shape[1]} seeds)")
-            ax.fill_between(b.steps, m - s, m + s, alpha=0.15, color=color)
+            _band(ax, b.steps, b.returns, BASELINE_COLORS.get(label, "tab:gray"),
+                  f"{label} ({b.returns.shape[1]} seeds)", "o-", ms=3)
         ax.set_xscale("symlog", linthresh=1000)
-        ax.set_title(title, fontsize=10)
-        ax.set_xlabel("environment steps on the OOD task (symlog)", fontsize=8)
-        ax.set_ylabel("return", fontsize=8)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        _decorate(ax, title, "environment steps on the OOD task (symlog)", "return")
     _save(fig, path)
 
 
@@ -79,14 +79,8 @@ def meta(panels, path):
     """panels: [(title, Curves over tasks)]"""
     fig, axes = _panels(len(panels))
     for ax, (title, c) in zip(axes, panels):
-        m, s = c.returns.mean(axis=1), c.returns.std(axis=1)
-        ax.plot(c.steps, m, color="tab:blue", label=f"mean over {c.seeds} tasks")
-        ax.fill_between(c.steps, m - s, m + s, alpha=0.2, color="tab:blue")
-        ax.set_title(title, fontsize=10)
-        ax.set_xlabel("environment steps per task", fontsize=8)
-        ax.set_ylabel("evaluation return", fontsize=8)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        _band(ax, c.steps, c.returns, "tab:blue", f"mean over {c.seeds} tasks", alpha=0.2)
+        _decorate(ax, title, "environment steps per task", "evaluation return")
     _save(fig, path)
 
 
