@@ -67,6 +67,12 @@ def baseline(unit, settings, work, iterations=None):
             *budget, "--out", rel(work)]
 
 
+def baseline_test_only(unit, work, policy):
+    """apb maml's OOD test of the meta-trained `policy` (its meta_trained_by unit's)."""
+    args = baseline(unit, None, work)
+    return args[:-2] + ["--policy", rel(policy)] + args[-2:]
+
+
 def _preset(unit):
     import tomllib
     with open(unit.preset_file, "rb") as f:

@@ -6,7 +6,9 @@ whose preset has the same [meta_train] section: cheetah-vel and cheetah-dir); pe
 method (APB, APB random init, TD3 from scratch) and exploration protocol, one unit per seed
 group (`--seed G --seeds GROUP_SIZE`, independent streams per group); per experiment the BC
 expert (standard TD3 on the OOD task), APB-BC and the full model; per experiment and Figure 5
-baseline that has a preset (data/presets/<command>/<experiment><suffix>.toml) one unit per seed;
+baseline that has a preset (data/presets/<command>/<experiment><suffix>.toml) one unit per seed
+(an apb maml unit whose meta-training, seed included, is an earlier experiment's tests that
+unit's policy instead of meta-training again: cheetah-dir's tests cheetah-vel's);
 per Meta-DT training family (like a backbone, named after the first experiment with that
 [meta_train]) the stage-0 datasets, and per experiment and seed Meta-DT's stages 1, 2 and its
 test on the experiment's OOD task; a slot per experiment for the baselines the grid cannot run
@@ -89,6 +91,7 @@ class Unit:
     expert_file: str = ""
     preset_file: str = ""           # baseline, meta-dt(-data): its own preset
     family: str = ""                # meta-dt(-data): the training family of its datasets
+    meta_trained_by: str = ""       # baseline: the unit whose meta-trained policy it tests
     detail: str = ""                # slot: what is not in the grid for its experiment
 
 
@@ -105,6 +108,23 @@ def meta_dt_preset(family):
     return path if family in META_DT_FAMILIES and os.path.exists(path) else None
 
 
+def meta_training_key(method, preset, seed):
+    """What decides an apb maml unit's meta-trained policy (its preset's section less the test,
+    and the seed), comparable between experiments; None for the other baselines."""
+    if BASELINES[method][1] != "maml" or preset is None:
+        return None
+    section = {k: v for k, v in load_toml(preset)[method].items() if k != "test"}
+    return (method, repr(sorted(section.items())), seed)
+
+
+def load_toml(path):
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except (OSError, tomllib.TOMLDecodeError) as e:
+        raise ReproError(f"preset {path}: {e}")
+
+
 def left_out(experiments, exp):
     """What of Figure 5 the grid does not run on `exp` ("" if nothing), by name and reason."""
     out = [f"{label} (no data/presets/{command}/{exp.name}{suffix}.toml)"
@@ -117,11 +137,7 @@ def left_out(experiments, exp):
 
 
 def load_preset(path):
-    try:
-        with open(path, "rb") as f:
-            preset = tomllib.load(f)
-    except (OSError, tomllib.TOMLDecodeError) as e:
-        raise ReproError(f"preset {path}: {e}")
+    preset = load_toml(path)
     for section in ("meta_train", "adapt"):
         if section not in preset:
             raise ReproError(f"preset {path}: no [{section}] section")
@@ -170,7 +186,7 @@ def build(kind="paper", backbones_dir=None):
         family = preset["adapt"]["family"]
         experiments.append(Experiment(name, path, preset, ROBOTS.get(family, family)))
     backbones_dir = backbones_dir or os.path.join(ROOT, "data", "backbones")
-    units, meta_done, data_done = [], {}, {}
+    units, meta_done, data_done, meta_trained = [], {}, {}, {}
 
     def meta_unit(exp):
         name = backbone_name(experiments, exp)
@@ -205,8 +221,15 @@ def build(kind="paper", backbones_dir=None):
         for method in BASELINES:
             preset = baseline_preset(method, exp.name)
             for seed in range(1, settings.baseline_seeds + 1 if preset else 1):
-                units.append(Unit(f"{exp.name}/{method}/seed{seed}", "baseline", exp, [],
-                                  method, seed=seed, preset_file=preset))
+                unit = Unit(f"{exp.name}/{method}/seed{seed}", "baseline", exp, [], method,
+                            seed=seed, preset_file=preset)
+                key = meta_training_key(method, preset, seed)
+                if key in meta_trained:
+                    unit.meta_trained_by = meta_trained[key]
+                    unit.deps = [meta_trained[key]]
+                elif key is not None:
+                    meta_trained[key] = unit.id
+                units.append(unit)
         family = backbone_name(experiments, exp)
         preset = meta_dt_preset(family)
         if preset and family not in data_done:

@@ -104,10 +104,14 @@ def unit_states(ctx, units, hashes=None):
     return states
 
 
-def cost_key(unit):
-    """Units that cost the same: one experiment, one kind, frozen or trainable backbone."""
+def cost_key(unit, test_only=None):
+    """Units that cost the same: one experiment, one kind, frozen or trainable backbone, a
+    baseline's whole run or only its test of another unit's meta-training (`test_only`: the
+    finished unit's record; by default the grid's plan)."""
     flavour = "scratch" if unit.method == "scratch" else "frozen" if unit.kind == "adapt" else \
         unit.method
+    if unit.meta_trained_by if test_only is None else test_only:
+        flavour += " test"
     return (unit.experiment.name, unit.kind, flavour)
 
 
@@ -122,7 +126,7 @@ def observed_minutes(ctx, units, states):
         r = store.read_unit_json(ctx.results_dir(u))
         if (r.get("cpu_model"), r.get("kernel"), r.get("cores")) == here and \
                 not r.get("killed_attempts") and r.get("wall_s"):
-            walls.setdefault(cost_key(u), []).append(r["wall_s"] / 60)
+            walls.setdefault(cost_key(u, "meta_trained_by" in r), []).append(r["wall_s"] / 60)
     return {k: float(np.median(v)) for k, v in walls.items()}
 
 

@@ -273,7 +273,8 @@ def minutes(unit, rates, settings, stages=None):
         b = r.get("baselines", {}).get(unit.method)
         if b is None:  # calibrated on another experiment of the robot, without this baseline
             return None
-        sec = b["s_fixed"] + commands.baseline_iterations(unit) * b["s_per_iteration"]
+        iterations = 0 if unit.meta_trained_by else commands.baseline_iterations(unit)
+        sec = b["s_fixed"] + iterations * b["s_per_iteration"]  # s_fixed holds apb maml's test
     elif unit.kind == "meta":
         m = exp.meta
         steps, start = int(m["steps"]), int(m.get("start_steps", 0))

@@ -19,6 +19,7 @@ from .machine import ROOT, ReproError, cpu_model, gemm_kernel, load_average, sha
 FINISHED = "finished.json"  # written into the work dir once its apb run(s) exited cleanly
 BASELINE_FILES = ("ood_curve.csv", "meta_train.csv", "adaptation.csv",  # besides curve.csv
                   "eval_episodes.csv")
+KEPT_POLICY = "policy.h5"  # apb maml's meta-trained θ (~300 KB), which other experiments test
 
 
 class Context:
@@ -255,6 +256,39 @@ def finish_training(ctx, unit):
     for name in BASELINE_FILES:  # the test on the OOD task(s): apb maml's, pearl's, varibad's
         if unit.kind == "baseline" and os.path.exists(os.path.join(work, name)):
             files[name] = read_text(os.path.join(work, name))
+    if unit.kind == "baseline" and commands.BASELINES[unit.method][1] == "maml":
+        with open(os.path.join(work, KEPT_POLICY), "rb") as f:
+            files[KEPT_POLICY] = f.read()
+    store.write_unit(ctx.results_dir(unit), files)
+
+
+def donor_policy(ctx, unit):
+    """The policy file of the unit whose meta-training `unit` shares, if it is kept in
+    results/ (units finished before results kept it have none: then `unit` meta-trains)."""
+    if not unit.meta_trained_by:
+        return None
+    path = os.path.join(ctx.results, unit.meta_trained_by, KEPT_POLICY)
+    return path if os.path.exists(path) else None
+
+
+def run_test_only(ctx, unit, policy):
+    """The OOD test of another unit's meta-trained policy (a few minutes, no checkpoint:
+    a killed attempt starts again)."""
+    work = ctx.work_dir(unit)
+    log = work + ".log"
+    if os.path.isdir(work):
+        clear(work)
+    os.makedirs(work, exist_ok=True)
+    args = commands.baseline_test_only(unit, work, policy)
+    if attempt(ctx, work, args, log) != 0 or not os.path.exists(os.path.join(work, "ood_curve.csv")):
+        raise ReproError(f"unit {unit.id}: apb maml --policy failed; see {log}")
+    extra = {"meta_trained_by": unit.meta_trained_by, "policy": file_record(policy),
+             "preset_file": file_record(unit.preset_file),
+             "iterations": commands.baseline_iterations(unit)}
+    files = {"config.toml": read_text(os.path.join(work, "config.toml")),
+             "command.txt": shell_line(["apb", *recorded_args(work)]) + "\n",
+             "ood_curve.csv": read_text(os.path.join(work, "ood_curve.csv")),
+             store.UNIT_JSON: unit_record(ctx, unit, work, **extra)}
     store.write_unit(ctx.results_dir(unit), files)
 
 
@@ -318,6 +352,8 @@ def run_unit(ctx, unit):
         meta_dt.run_data(ctx, unit)
     elif unit.kind == "meta-dt":
         meta_dt.run_experiment(ctx, unit)
+    elif donor_policy(ctx, unit):
+        run_test_only(ctx, unit, donor_policy(ctx, unit))
     else:
         train(ctx, unit)
         finish_training(ctx, unit)

@@ -5,11 +5,16 @@
 // (DIR/curve.csv, curve.h5), DIR/policy.h5 and checkpoints as every training command, and at
 // the end DIR/meta_train.csv (per meta-iteration: returns before and after the inner step,
 // the accepted KL, line-search tries) and DIR/ood_curve.csv (per OOD task and test-time step:
-// environment steps spent on the task, mean return of the batch).
+// environment steps spent on the task, mean return of the batch). With --policy FILE it
+// meta-trains nothing: it runs the OOD test from FILE's θ (another experiment's meta-training,
+// e.g. cheetah-vel's for cheetah-dir), after checking that FILE was meta-trained with this
+// run's settings; it writes DIR/config.toml and DIR/ood_curve.csv, the same bits as the OOD
+// test of the run that wrote FILE when the test is the same.
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 
 #include "common/error.h"
@@ -28,7 +33,7 @@ namespace {
 constexpr uint64_t kTestSeedSalt = 0x7e57'0016;  // keeps seeds within the seed field's range
 
 struct MamlFlags {
-  std::string variant = "maml", preset, out;
+  std::string variant = "maml", preset, out, policy;
   int64_t iterations = 0;
   RunFlags run;
 };
@@ -105,8 +110,54 @@ void OodTest(const rl::MamlRunConfig& config, std::span<const float> theta,
   if (!out) throw Error("apb maml: cannot write " + path);
 }
 
+// The meta-training record of a policy file: its attribute, or for files written before
+// there was one the config.toml beside it (the resolved config of the run that wrote it).
+std::string RecordedMetaTraining(const std::string& policy) {
+  std::string record = rl::RecordedMetaTraining(policy);
+  if (!record.empty()) return record;
+  const std::string beside = (std::filesystem::path(policy).parent_path() / "config.toml").string();
+  if (!std::filesystem::exists(beside))
+    throw Error("--policy " + policy + ": the file records no meta-training (an older apb maml's "
+                "file) and there is no " + beside + " beside it to check it against");
+  rl::MamlRunConfig recorded;
+  Preset preset = Preset::Load(beside);
+  ApplyPreset(preset, &recorded, "");
+  preset.CheckAllKeysUsed();
+  return rl::MetaTrainingToml(recorded);
+}
+
+// The first line where two TOML documents differ, with the table it is in.
+std::string FirstDifference(const std::string& a, const std::string& b) {
+  std::istringstream sa(a), sb(b);
+  std::string la, lb, table;
+  while (true) {
+    const bool more_a = static_cast<bool>(std::getline(sa, la));
+    const bool more_b = static_cast<bool>(std::getline(sb, lb));
+    if (!more_a && !more_b) return "";
+    if (!more_a) la = "(nothing)";
+    if (!more_b) lb = "(nothing)";
+    if (la != lb) return (table.empty() ? "" : table + " ") + "'" + la + "' there, '" + lb + "' here";
+    if (la.starts_with("[")) table = la;
+  }
+}
+
+void TestOnly(const MamlFlags& f, const rl::MamlRunConfig& config) {
+  if (!f.run.resume.empty()) throw Error("--policy runs no meta-training: nothing to --resume");
+  const std::string difference =
+      FirstDifference(RecordedMetaTraining(f.policy), rl::MetaTrainingToml(config));
+  if (!difference.empty())
+    throw Error("--policy " + f.policy + ": meta-trained with other settings than this run's (" +
+                difference + "); give the preset, --variant, --seed and --set of its run");
+  const std::vector<float> theta = rl::LoadMamlTheta(f.policy, config);
+  const RunOutput out = RunOutput::For(RunDirectory(f.out, f.run), "maml", config);
+  out.BeginUntrained(f.run.overwrite, "ood_curve.csv");
+  std::printf("# no meta-training: the OOD test of %s\n", f.policy.c_str());
+  OodTest(config, theta, out.dir() + "/ood_curve.csv");
+}
+
 void Run(const MamlFlags& f, CLI::App* cmd) {
   const rl::MamlRunConfig config = Config(f, *cmd);
+  if (!f.policy.empty()) return TestOnly(f, config);
   const std::unique_ptr<rl::OnPolicyLoop> loop = rl::MakeMamlLoop(config);
   const RunOutput out = RunOutput::For(RunDirectory(f.out, f.run), "maml", config);
   RunWithOutput(*loop, out, f.run);
@@ -126,6 +177,9 @@ void RegisterMaml(CLI::App& app) {
   cmd->add_option("--preset", f->preset,
                   "experiment (data/presets/maml/<name>.toml) or a TOML file");
   cmd->add_option("--iterations", f->iterations, "meta-iterations (each: 2 rollouts)");
+  cmd->add_option("--policy", f->policy,
+                  "no meta-training: the OOD test of this apb maml policy.h5, meta-trained with "
+                  "this run's settings (e.g. cheetah-vel's for --preset cheetah-dir)");
   AddRunFlags(cmd, "environment", &f->run);
   cmd->add_option("--out", f->out, "output directory (required unless --resume)");
   cmd->callback([f, cmd] { Run(*f, cmd); });

@@ -85,6 +85,16 @@ rl::RunDescription RunOutput::description() const {
 }
 
 void RunOutput::Begin(bool resumed, bool overwrite) const {
+  BeginWriting(resumed, overwrite, "{config.toml,curve.csv,curve.h5," + policy_file_ + "}");
+}
+
+void RunOutput::BeginUntrained(bool overwrite, const std::string& writes) const {
+  BeginWriting(/*resumed=*/false, overwrite, "{config.toml," + writes + "}");
+  RecordMachine(dir_, /*resumed=*/false, 0);
+  std::printf("# machine: %s\n", MachineLine().c_str());
+}
+
+void RunOutput::BeginWriting(bool resumed, bool overwrite, const std::string& writes) const {
   if (!resumed) {
     std::vector<std::string> found;
     for (const char* name : kRunFiles)  // a FIFO or device under a run file's name is refused
@@ -102,8 +112,7 @@ void RunOutput::Begin(bool resumed, bool overwrite) const {
   storage::WriteTextFileAtomically(dir_ + "/config.toml", toml_);
   WriteInvocation(dir_);
   std::printf("%s", toml_.c_str());
-  std::printf("# writing %s/{config.toml,curve.csv,curve.h5,%s}\n", dir_.c_str(),
-              policy_file_.c_str());
+  std::printf("# writing %s/%s\n", dir_.c_str(), writes.c_str());
   std::fflush(stdout);
 }
 

@@ -33,6 +33,9 @@ class RunOutput {
   // unless `overwrite`, which removes them. Then creates the directory, writes config.toml and
   // command.txt, and prints the config.
   void Begin(bool resumed, bool overwrite) const;
+  // A run that trains nothing (apb maml --policy: a test of a trained policy): Begin for a
+  // fresh run that announces `writes` (its files besides config.toml) and records the machine.
+  void BeginUntrained(bool overwrite, const std::string& writes) const;
   // The curve so far and the current policy.
   void Write(const rl::TrainingRun& run) const;
 
@@ -49,6 +52,8 @@ class RunOutput {
   rl::RunDescription description() const;
 
  private:
+  void BeginWriting(bool resumed, bool overwrite, const std::string& writes) const;
+
   std::string dir_, command_, toml_, identity_, policy_file_, resume_hint_;
 };
 

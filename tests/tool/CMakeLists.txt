@@ -22,6 +22,8 @@ apb_add_test(tool_maml_preset_test SOURCES maml_preset_test.cc LIBS apb_tool)
 foreach(variant maml cavia)
   add_test(NAME tool_maml_resume_${variant}_test
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/maml_resume_test.sh $<TARGET_FILE:apb> ${variant})
+  add_test(NAME tool_maml_test_only_${variant}_test
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/maml_test_only_test.sh $<TARGET_FILE:apb> ${variant})
 endforeach()
 add_test(NAME tool_meta_dt_resume_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/meta_dt_resume_test.sh $<TARGET_FILE:apb>)

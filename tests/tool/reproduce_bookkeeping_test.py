@@ -172,8 +172,32 @@ class GridTest(unittest.TestCase):
         self.assertEqual(grid.left_out(experiments, experiments[0]), "")
         self.assertEqual(report.not_in_grid(experiments[:1]),
                          "Every baseline is a unit of the grid on every experiment.")
-        self.assertIn("MAML-TRPO, ANIL, CAVIA on `test-cheetah-dir` (no data/presets/maml/"
-                      "<experiment>.toml); PEARL on `test-cheetah-dir`", report.not_in_grid(experiments))
+        self.assertIn("PEARL on `test-cheetah-dir` (no data/presets/pearl/<experiment>-reduced"
+                      ".toml); VariBAD on `test-cheetah-dir`", report.not_in_grid(experiments))
+        self.assertNotIn("MAML", report.not_in_grid(experiments))
+
+    def test_a_shared_meta_training_is_tested_not_repeated(self):
+        _, settings, units = grid.build("paper")
+        by_id = by_id_of(units)
+        for m in ("maml", "anil", "cavia"):  # cheetah-dir: cheetah-vel's meta-training, seed by seed
+            for seed in (1, 3):
+                u, donor = by_id[f"cheetah-dir/{m}/seed{seed}"], f"cheetah-vel/{m}/seed{seed}"
+                self.assertEqual((u.meta_trained_by, u.deps), (donor, [donor]))
+            self.assertEqual(by_id[f"cheetah-vel/{m}/seed2"].meta_trained_by, "")
+            self.assertEqual(by_id[f"ant-dir/{m}/seed1"].meta_trained_by, "")  # its own family
+        for m in ("pearl", "varibad"):
+            self.assertEqual(by_id[f"cheetah-dir/{m}/seed1"].meta_trained_by, "")
+        u = by_id["cheetah-dir/anil/seed2"]
+        args = commands.baseline_test_only(u, "/tmp/w", "/tmp/r/cheetah-vel/anil/seed2/policy.h5")
+        self.assertEqual(args, ["maml", "--variant", "anil", "--preset",
+                                "data/presets/maml/cheetah-dir.toml", "--seed", "2", "--policy",
+                                "/tmp/r/cheetah-vel/anil/seed2/policy.h5", "--out", "/tmp/w"])
+        table = {"cheetah": {"baselines": {"anil": {"s_fixed": 60.0, "s_per_iteration": 30.0}}}}
+        self.assertEqual(rates.minutes(u, table, settings), 1.0)  # the test alone
+        self.assertEqual(rates.minutes(by_id["cheetah-vel/anil/seed2"], table, settings), 51.0)
+        # a test alone does not cost what a whole run does (a unit that fell back to one)
+        self.assertNotEqual(grid_state.cost_key(u),
+                            grid_state.cost_key(by_id["cheetah-dir/anil/seed1"], False))
 
     def test_baseline_minutes_from_its_calibration(self):
         _, settings, units = grid.build("paper")

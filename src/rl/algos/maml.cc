@@ -23,6 +23,8 @@ using Clock = std::chrono::steady_clock;
 constexpr uint64_t kInitStream = 0x3a31'0000;
 constexpr uint64_t kFirstTasksStream = 0x3a31'7a5c;
 constexpr int kStatsWidth = 4;  // MamlIterationStats in a checkpoint row
+constexpr const char* kPolicyKind = "maml-diag-gaussian";
+constexpr const char* kMetaTrainingAttribute = "maml_meta_training";
 
 double Since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
@@ -32,6 +34,15 @@ void Reserve(nn::RowMatrix& m, int64_t rows, int64_t cols) {
   if (m.rows() < rows || m.cols() != cols) m.setZero(rows, cols);
 }
 
+// The policy of `config` for a family's observation and action sizes.
+MamlPolicyShape PolicyShape(const MamlConfig& config, int obs_dim, int act_dim) {
+  return {.obs_dim = obs_dim, .act_dim = act_dim,
+          .context_dim = config.variant == "cavia" ? config.context_dim : 0,
+          .hidden = config.hidden,
+          .activation = config.activation == "relu" ? nn::Activation::kRelu
+                                                    : nn::Activation::kTanh};
+}
+
 }  // namespace
 
 MamlLearner::MamlLearner(const MamlConfig& config, const LearnerDims& dims, int envs_per_learner,
@@ -39,10 +50,7 @@ MamlLearner::MamlLearner(const MamlConfig& config, const LearnerDims& dims, int 
     : config_(config), dims_(dims), envs_per_learner_(envs_per_learner), mode_(mode) {
   ValidateFields(config_, "maml");
   const bool cavia = config_.variant == "cavia";
-  policy_ = std::make_unique<MamlPolicy>(MamlPolicyShape{
-      .obs_dim = dims_.obs_dim, .act_dim = dims_.act_dim,
-      .context_dim = cavia ? config_.context_dim : 0, .hidden = config_.hidden,
-      .activation = config_.activation == "relu" ? nn::Activation::kRelu : nn::Activation::kTanh});
+  policy_ = std::make_unique<MamlPolicy>(PolicyShape(config_, dims_.obs_dim, dims_.act_dim));
   Rng init(dims_.seed, kInitStream);
   policy_->Init(init, static_cast<float>(config_.init_std));
   using P = PolicyPart;
@@ -306,9 +314,13 @@ void MamlLearner::Load(const h5::File& f, const std::string& g) {
 
 void MamlLearner::SavePolicy(const std::string& path, const std::string& family,
                              const std::vector<double>& params) const {
+  auto record = [&](h5::File& f) {
+    if (!meta_training_record_.empty())
+      f.WriteAttribute("/", kMetaTrainingAttribute, meta_training_record_);
+  };
   SaveLearnerPolicy(path, policy_->params(),
-                    {"maml-diag-gaussian", 1, dims_.obs_dim, dims_.act_dim, config_.hidden,
-                     family, params});
+                    {kPolicyKind, 1, dims_.obs_dim, dims_.act_dim, config_.hidden, family, params},
+                    record);
 }
 
 std::unique_ptr<OnPolicyLoop> MakeMamlLoop(const MamlRunConfig& config) {
@@ -325,7 +337,43 @@ std::unique_ptr<OnPolicyLoop> MakeMamlLoop(const MamlRunConfig& config) {
                 std::to_string(2 * loop.rollout_steps) + "): two rollouts per meta-iteration");
   auto learner = std::make_unique<MamlLearner>(config.learner, LearnerDimsFor(loop),
                                                loop.envs_per_learner);
+  learner->set_meta_training_record(MetaTrainingToml(config));
   return std::make_unique<OnPolicyLoop>(loop, std::move(learner));
+}
+
+std::string MetaTrainingToml(MamlRunConfig config) {
+  config.test = MamlTestConfig{};
+  config.loop.num_threads = 0;
+  return ConfigToToml(config, "the settings of an apb maml meta-training");
+}
+
+std::string RecordedMetaTraining(const std::string& path) {
+  const h5::File f = h5::File::OpenReadOnly(path);
+  return f.HasAttribute("/", kMetaTrainingAttribute)
+             ? f.ReadStringAttribute("/", kMetaTrainingAttribute)
+             : "";
+}
+
+std::vector<float> LoadMamlTheta(const std::string& path, const MamlRunConfig& config) {
+  // The attributes read one by one: its task_params are a meta-batch's tasks for one θ, which
+  // ReadLearnerPolicyInfo refuses (it expects one task per learner).
+  const auto [obs_dim, act_dim] = sim::FamilyDims(config.loop.family);
+  {
+    const h5::File f = h5::File::OpenReadOnly(path);
+    if (!f.HasAttribute("/", "policy_kind"))
+      f.Fail("/", "no attribute 'policy_kind': not a policy file of apb maml");
+    const std::string kind = f.ReadStringAttribute("/", "policy_kind");
+    if (kind != kPolicyKind)
+      f.Fail("/", "a '" + kind + "' policy, not apb maml's '" + kPolicyKind + "'");
+    if (f.ReadIntAttribute("/", "policy_obs_dim") != obs_dim ||
+        f.ReadIntAttribute("/", "policy_act_dim") != act_dim)
+      f.Fail("/", "its observation or action size is not " + config.loop.family + "'s");
+  }
+  MamlPolicy policy(PolicyShape(config.learner, obs_dim, act_dim));
+  const storage::CheckpointEntry entries[] = {{"actor", &policy.params(), nullptr}};
+  storage::LoadCheckpoint(path, entries);
+  const std::span<const float> theta = policy.params().values();
+  return {theta.begin(), theta.end()};
 }
 
 }  // namespace apb::rl

@@ -132,6 +132,8 @@ class MamlLearner : public OnPolicyLearner {
   std::span<const float> adapted(int task) const;  // θ'_k of the last iteration / test step
   const std::vector<float>& inner_mask() const { return inner_mask_; }
   const std::vector<MamlIterationStats>& history() const { return history_; }
+  // What SavePolicy records as the meta-training that made θ (MetaTrainingToml below).
+  void set_meta_training_record(std::string toml) { meta_training_record_ = std::move(toml); }
 
  private:
   struct TaskRows;  // one rollout regrouped by task, with advantages
@@ -165,9 +167,20 @@ class MamlLearner : public OnPolicyLearner {
   std::unique_ptr<tbb::enumerable_thread_specific<Scratch>> scratch_;
   nn::RowMatrix mean_, log_std_, eps_;  // acting: (rows x act_dim), (K x act_dim)
   std::vector<MamlIterationStats> history_;
+  std::string meta_training_record_;
   double baseline_s_ = 0, inner_s_ = 0, trpo_s_ = 0, act_s_ = 0;
 };
 
 std::unique_ptr<OnPolicyLoop> MakeMamlLoop(const MamlRunConfig& config);
+
+// The fields that decide a run's meta-trained θ (all but the test and the thread count) as
+// TOML. The policy file records them (attribute maml_meta_training) so that a test-only run
+// (apb maml --policy) can check that it tests what its config says.
+std::string MetaTrainingToml(MamlRunConfig config);
+// That record of an apb maml policy file, or "" if it has none (files of earlier versions).
+std::string RecordedMetaTraining(const std::string& path);
+// θ from an apb maml policy file for a run of `config`: the file's kind and sizes must be
+// those of config's policy (throws apb::Error naming the file).
+std::vector<float> LoadMamlTheta(const std::string& path, const MamlRunConfig& config);
 
 }  // namespace apb::rl
