@@ -16,8 +16,9 @@ struct ThroughputResult {
 // Steps a BatchSim of `num_envs` environments (task parameters from the family's training
 // sampler) with random actions for at least `seconds`, after a short warm-up. The actions are
 // uniform in [-1, 1], or with action_std > 0 Gaussian N(0, action_std^2) clipped to [-1, 1]:
-// what a fresh Gaussian policy sends (a std of 1 puts a third of them at the bounds, and a
-// body driven at its limits makes MuJoCo's solver work harder).
+// what a fresh Gaussian policy sends. The distribution sets MuJoCo's cost through the states
+// it drives the body into (cheetah: about 17% slower at std 0.1 than uniform;
+// docs/benchmarks.md), so compare a learner's rollouts at its own.
 ThroughputResult MeasureBatch(const std::string& family, int num_envs, int num_threads,
                               double seconds, uint64_t seed = 0, double action_std = 0.0);
 
