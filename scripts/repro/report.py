@@ -188,6 +188,36 @@ def fig5_section(datas, results, figures_dir):
                   f"![Figure 5: meta-RL baselines next to APB](figures/{FIG['fig5']})"]
 
 
+def in_distribution_section(datas, results, window=10):
+    """The MAML family's inner step on its meta-training tasks, per experiment that meta-trained."""
+    rows = []
+    for d in datas:
+        for m, label in FIG5:
+            if BASELINES.get(m, ("", ""))[1] != "maml":
+                continue
+            gains = results_io.meta_train_gains(results, d.exp.name, m, window)
+            if not gains:
+                continue
+            cells = []
+            for part in (0, 1):
+                pre = np.mean([g[part][0] for g in gains])
+                post = np.mean([g[part][1] for g in gains])
+                each = ", ".join(num(g[part][1] - g[part][0], sign=True) for g in gains)
+                cells.append(f"{num(pre)} → {num(post)} ({num(post - pre, sign=True)}; seeds: {each})")
+            rows.append(f"| `{d.exp.name}` | {label} | {len(gains)} | {cells[0]} | {cells[1]} |")
+    if not rows:
+        return []
+    return ["#### In distribution: one inner step on the meta-training tasks", "",
+            "MAML, ANIL and CAVIA units that meta-trained (`meta_train.csv`): the mean return "
+            "of each meta-iteration's rollouts on its fresh training tasks before and after "
+            f"the inner step, averaged over the first and the last {window} meta-iterations "
+            "and over seeds, the gain (after − before) in brackets with each seed's. The "
+            "levels move with the tasks drawn; the gain is what one adaptation step does in "
+            "distribution.", "",
+            f"| meta-trained on | method | seeds | iterations 1–{window} | last {window} |",
+            "|---|---|---|---|---|", *rows, ""]
+
+
 def not_in_grid(experiments):
     """The sentence on what of Figure 5 the grid does not run, one clause per baseline."""
     groups = {}  # baselines of one preset folder left out on the same experiments: one clause
@@ -327,6 +357,7 @@ def build(results, experiments, settings, figures_dir):
           "successive episodes on the OOD task, the first zero-shot, the others prompted by "
           "its own earlier ones (the test column: the first → the last). "
           f"{not_in_grid(experiments)}", "", *fig5_section(datas, results, figures_dir), "",
+          *in_distribution_section(datas, results),
           "### Figure 6: behaviour cloning", "",
           "Per seed the mean return of its evaluation episodes at H_eval; mean over seeds with "
           "a Student-t 95% interval, the difference with the bootstrap interval as above.", "",

@@ -137,6 +137,27 @@ def baseline(results, experiment, method):
                          [store.read_unit_json(f) for f in folders], steps, returns)
 
 
+def meta_train_gains(results, experiment, method, window=10):
+    """Per finished seed that meta-trained (its meta_train.csv: a unit that tested another's
+    policy has none), the mean return of the meta-iterations' rollouts before and after the
+    inner step over the first and the last `window` iterations: ((pre, post) first, (pre, post)
+    last). Each iteration draws fresh training tasks, so the levels move and the gain (post -
+    pre) is what an inner step does in distribution."""
+    out = []
+    for folder in finished(os.path.join(results, experiment, method, "seed*")):
+        path = os.path.join(folder, "meta_train.csv")
+        if not os.path.exists(path):
+            continue
+        rows = read_rows(path)
+        pre = np.array([float(r["pre_return"]) for r in rows])
+        post = np.array([float(r["post_return"]) for r in rows])
+        if len(rows) < 2 * window:
+            raise ValueError(f"{path}: {len(rows)} meta-iterations, fewer than 2 x {window}")
+        out.append(((pre[:window].mean(), post[:window].mean()),
+                    (pre[-window:].mean(), post[-window:].mean())))
+    return out
+
+
 def read_rows(path):
     with open(path) as f:
         return list(csv.DictReader(f))

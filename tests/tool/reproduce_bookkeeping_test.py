@@ -342,6 +342,19 @@ class MetaDtStateTest(unittest.TestCase):
         self.assertEqual((list(b.before), list(b.after), b.ood_steps), ([-3.0], [-1.5], 600))
         self.assertEqual((list(b.steps), b.returns[:, 0].tolist()), ([0, 200, 400], [-3, -2, -1.5]))
 
+    def test_in_distribution_gain_by_hand(self):
+        folder = os.path.join(self.ctx.results, "test-cheetah-vel", "maml")
+        rows = "".join(f"{i + 1},{-10 - i},{-8 - 2 * i},0.01,1\n" for i in range(5))
+        store.write_unit(os.path.join(folder, "seed1"), {
+            "meta_train.csv": "iteration,pre_return,post_return,kl,line_search_tries\n" + rows,
+            store.UNIT_JSON: "{}"})
+        store.write_unit(os.path.join(folder, "seed2"), {store.UNIT_JSON: "{}"})  # tested only
+        # pre -10..-14, post -8, -10, ..., -16: first 2 iterations -10.5 -> -9, last 2 -13.5 -> -15
+        gains = results_io.meta_train_gains(self.ctx.results, "test-cheetah-vel", "maml", 2)
+        self.assertEqual(gains, [((-10.5, -9.0), (-13.5, -15.0))])
+        with self.assertRaisesRegex(ValueError, "5 meta-iterations, fewer than 2 x 3"):
+            results_io.meta_train_gains(self.ctx.results, "test-cheetah-vel", "maml", 3)
+
     def test_figure5_curves_of_gradient_steps_and_of_episodes(self):
         # apb maml: two OOD tasks per gradient step, averaged; x = the batches spent before
         maml = os.path.join(self.ctx.results, "test-cheetah-vel", "maml", "seed1")
