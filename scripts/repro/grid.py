@@ -7,8 +7,8 @@ method (APB, APB random init, TD3 from scratch) and exploration protocol, one un
 group (`--seed G --seeds GROUP_SIZE`, independent streams per group); per experiment the BC
 expert (standard TD3 on the OOD task), APB-BC and the full model; per experiment and Figure 5
 baseline that has a preset (data/presets/<command>/<experiment><suffix>.toml) one unit per seed
-(an apb maml unit whose meta-training, seed included, is an earlier experiment's tests that
-unit's policy instead of meta-training again: cheetah-dir's tests cheetah-vel's);
+(an apb maml or apb pearl unit whose meta-training, seed included, is an earlier experiment's
+tests that unit's policy instead of meta-training again: cheetah-dir's tests cheetah-vel's);
 per Meta-DT training family (like a backbone, named after the first experiment with that
 [meta_train]) the stage-0 datasets, and per experiment and seed Meta-DT's stages 1, 2 and its
 test on the experiment's OOD task; a slot per experiment for the baselines the grid cannot run
@@ -108,13 +108,21 @@ def meta_dt_preset(family):
     return path if family in META_DT_FAMILIES and os.path.exists(path) else None
 
 
+# the preset keys of a baseline's test, which `apb <command> --policy` may change
+TEST_KEYS = {"maml": ("test",), "pearl": ("test_family", "test_params", "eval_episodes")}
+
+
 def meta_training_key(method, preset, seed):
-    """What decides an apb maml unit's meta-trained policy (its preset's section less the test,
-    and the seed), comparable between experiments; None for the other baselines."""
-    if BASELINES[method][1] != "maml" or preset is None:
+    """What decides an apb maml or apb pearl unit's meta-trained policy (its preset's keys, in
+    apb maml's [variant] section, less the test's; the seed), comparable between experiments;
+    None for the other baselines."""
+    command = BASELINES[method][1]
+    if command not in TEST_KEYS or preset is None:
         return None
-    section = {k: v for k, v in load_toml(preset)[method].items() if k != "test"}
-    return (method, repr(sorted(section.items())), seed)
+    table = load_toml(preset)
+    section = table[method] if command == "maml" else table
+    kept = {k: v for k, v in section.items() if k not in TEST_KEYS[command]}
+    return (method, repr(sorted(kept.items())), seed)
 
 
 def load_toml(path):

@@ -198,24 +198,27 @@ def in_distribution_section(datas, results, window=10):
             gains = results_io.meta_train_gains(results, d.exp.name, m, window)
             if not gains:
                 continue
+            windows = sorted({g[0] for g in gains})
+            gains = [g[1:] for g in gains]
             cells = []
             for part in (0, 1):
                 pre = np.mean([g[part][0] for g in gains])
                 post = np.mean([g[part][1] for g in gains])
                 each = ", ".join(num(g[part][1] - g[part][0], sign=True) for g in gains)
                 cells.append(f"{num(pre)} → {num(post)} ({num(post - pre, sign=True)}; seeds: {each})")
-            rows.append(f"| `{d.exp.name}` | {label} | {len(gains)} | {cells[0]} | {cells[1]} |")
+            rows.append(f"| `{d.exp.name}` | {label} | {len(gains)} | "
+                        f"{', '.join(map(str, windows))} | {cells[0]} | {cells[1]} |")
     if not rows:
         return []
     return ["#### In distribution: one inner step on the meta-training tasks", "",
             "MAML, ANIL and CAVIA units that meta-trained (`meta_train.csv`): the mean return "
             "of each meta-iteration's rollouts on its fresh training tasks before and after "
-            f"the inner step, averaged over the first and the last {window} meta-iterations "
-            "and over seeds, the gain (after − before) in brackets with each seed's. The "
-            "levels move with the tasks drawn; the gain is what one adaptation step does in "
-            "distribution.", "",
-            f"| meta-trained on | method | seeds | iterations 1–{window} | last {window} |",
-            "|---|---|---|---|---|", *rows, ""]
+            f"the inner step, averaged over the first and the last W meta-iterations (W = "
+            f"{window}, or half the iterations of a shorter run) and over seeds, the gain "
+            "(after − before) in brackets with each seed's. The levels move with the tasks "
+            "drawn; the gain is what one adaptation step does in distribution.", "",
+            "| meta-trained on | method | seeds | W | first W iterations | last W |",
+            "|---|---|---|---|---|---|", *rows, ""]
 
 
 def not_in_grid(experiments):

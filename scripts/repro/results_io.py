@@ -140,9 +140,10 @@ def baseline(results, experiment, method):
 def meta_train_gains(results, experiment, method, window=10):
     """Per finished seed that meta-trained (its meta_train.csv: a unit that tested another's
     policy has none), the mean return of the meta-iterations' rollouts before and after the
-    inner step over the first and the last `window` iterations: ((pre, post) first, (pre, post)
-    last). Each iteration draws fresh training tasks, so the levels move and the gain (post -
-    pre) is what an inner step does in distribution."""
+    inner step over the first and the last `window` iterations (half of them when there are
+    fewer than 2 x window): (window used, (pre, post) first, (pre, post) last). Each iteration
+    draws fresh training tasks, so the levels move and the gain (post - pre) is what an inner
+    step does in distribution."""
     out = []
     for folder in finished(os.path.join(results, experiment, method, "seed*")):
         path = os.path.join(folder, "meta_train.csv")
@@ -151,10 +152,10 @@ def meta_train_gains(results, experiment, method, window=10):
         rows = read_rows(path)
         pre = np.array([float(r["pre_return"]) for r in rows])
         post = np.array([float(r["post_return"]) for r in rows])
-        if len(rows) < 2 * window:
-            raise ValueError(f"{path}: {len(rows)} meta-iterations, fewer than 2 x {window}")
-        out.append(((pre[:window].mean(), post[:window].mean()),
-                    (pre[-window:].mean(), post[-window:].mean())))
+        w = min(window, len(rows) // 2)
+        if w < 1:
+            raise ValueError(f"{path}: {len(rows)} meta-iteration(s), fewer than 2")
+        out.append((w, (pre[:w].mean(), post[:w].mean()), (pre[-w:].mean(), post[-w:].mean())))
     return out
 
 

@@ -19,7 +19,9 @@ from .machine import ROOT, ReproError, cpu_model, gemm_kernel, load_average, sha
 FINISHED = "finished.json"  # written into the work dir once its apb run(s) exited cleanly
 BASELINE_FILES = ("ood_curve.csv", "meta_train.csv", "adaptation.csv",  # besides curve.csv
                   "eval_episodes.csv")
-KEPT_POLICY = "policy.h5"  # apb maml's meta-trained θ (~300 KB), which other experiments test
+KEPT_POLICY = "policy.h5"  # apb maml's meta-trained θ, apb pearl's actor and encoder (a few
+                           # hundred KB), which other experiments' units test
+TEST_OUTPUT = {"maml": "ood_curve.csv", "pearl": "adaptation.csv"}  # of apb <command> --policy
 
 
 class Context:
@@ -256,7 +258,7 @@ def finish_training(ctx, unit):
     for name in BASELINE_FILES:  # the test on the OOD task(s): apb maml's, pearl's, varibad's
         if unit.kind == "baseline" and os.path.exists(os.path.join(work, name)):
             files[name] = read_text(os.path.join(work, name))
-    if unit.kind == "baseline" and commands.BASELINES[unit.method][1] == "maml":
+    if unit.kind == "baseline" and commands.BASELINES[unit.method][1] in TEST_OUTPUT:
         with open(os.path.join(work, KEPT_POLICY), "rb") as f:
             files[KEPT_POLICY] = f.read()
     store.write_unit(ctx.results_dir(unit), files)
@@ -280,14 +282,15 @@ def run_test_only(ctx, unit, policy):
         clear(work)
     os.makedirs(work, exist_ok=True)
     args = commands.baseline_test_only(unit, work, policy)
-    if attempt(ctx, work, args, log) != 0 or not os.path.exists(os.path.join(work, "ood_curve.csv")):
-        raise ReproError(f"unit {unit.id}: apb maml --policy failed; see {log}")
+    output = TEST_OUTPUT[commands.BASELINES[unit.method][1]]
+    if attempt(ctx, work, args, log) != 0 or not os.path.exists(os.path.join(work, output)):
+        raise ReproError(f"unit {unit.id}: apb {args[0]} --policy failed; see {log}")
     extra = {"meta_trained_by": unit.meta_trained_by, "policy": file_record(policy),
              "preset_file": file_record(unit.preset_file),
              "iterations": commands.baseline_iterations(unit)}
     files = {"config.toml": read_text(os.path.join(work, "config.toml")),
              "command.txt": shell_line(["apb", *recorded_args(work)]) + "\n",
-             "ood_curve.csv": read_text(os.path.join(work, "ood_curve.csv")),
+             output: read_text(os.path.join(work, output)),
              store.UNIT_JSON: unit_record(ctx, unit, work, **extra)}
     store.write_unit(ctx.results_dir(unit), files)
 

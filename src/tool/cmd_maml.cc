@@ -14,7 +14,6 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <sstream>
 #include <string>
 
 #include "common/error.h"
@@ -126,25 +125,10 @@ std::string RecordedMetaTraining(const std::string& policy) {
   return rl::MetaTrainingToml(recorded);
 }
 
-// The first line where two TOML documents differ, with the table it is in.
-std::string FirstDifference(const std::string& a, const std::string& b) {
-  std::istringstream sa(a), sb(b);
-  std::string la, lb, table;
-  while (true) {
-    const bool more_a = static_cast<bool>(std::getline(sa, la));
-    const bool more_b = static_cast<bool>(std::getline(sb, lb));
-    if (!more_a && !more_b) return "";
-    if (!more_a) la = "(nothing)";
-    if (!more_b) lb = "(nothing)";
-    if (la != lb) return (table.empty() ? "" : table + " ") + "'" + la + "' there, '" + lb + "' here";
-    if (la.starts_with("[")) table = la;
-  }
-}
-
 void TestOnly(const MamlFlags& f, const rl::MamlRunConfig& config) {
   if (!f.run.resume.empty()) throw Error("--policy runs no meta-training: nothing to --resume");
   const std::string difference =
-      FirstDifference(RecordedMetaTraining(f.policy), rl::MetaTrainingToml(config));
+      FirstTomlDifference(RecordedMetaTraining(f.policy), rl::MetaTrainingToml(config));
   if (!difference.empty())
     throw Error("--policy " + f.policy + ": meta-trained with other settings than this run's (" +
                 difference + "); give the preset, --variant, --seed and --set of its run");

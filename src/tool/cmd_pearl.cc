@@ -5,7 +5,10 @@
 // metric); DIR/adaptation.csv has every test episode's return against the env steps on the
 // test task, DIR/encoder.h5 the context encoder. Budget and checkpoints count iterations.
 // Under `mpirun -np R` the training tasks split over the ranks (docs/distributed.md, "PEARL");
-// rank 0 writes the run directory.
+// rank 0 writes the run directory. With --policy FILE it meta-trains nothing: it evaluates FILE
+// (another experiment's meta-training, e.g. cheetah-vel's for cheetah-dir) on the test tasks,
+// after checking FILE's meta-training settings against this run's, and writes DIR/config.toml
+// and DIR/adaptation.csv (one evaluation: the final one of FILE's run, when the test is the same).
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -13,6 +16,8 @@
 
 #include "common/error.h"
 #include "rl/algos/pearl_loop.h"
+#include "rl/test_episodes_file.h"
+#include "storage/hdf5.h"
 #include "sim/model.h"
 #include "sim/registry.h"
 #include "tool/commands.h"
@@ -27,7 +32,7 @@ namespace {
 constexpr uint64_t kTaskSamplerStream = 0x9ea1'5a3d;
 
 struct PearlFlags {
-  std::string preset, out;
+  std::string preset, out, policy;
   int tasks = 0;  // 0: the preset's `tasks`
   int64_t iterations = 0;
   uint64_t seed = 0;
@@ -46,7 +51,8 @@ std::string PearlPresetPath(const std::string& name) {
   return bundled;
 }
 
-void Run(PearlFlags& f, CLI::App* cmd) {
+// The resolved config of a run: the preset, its overrides and flags, the training tasks drawn.
+rl::PearlRunConfig Resolve(PearlFlags& f, CLI::App* cmd) {
   rl::PearlRunConfig config;
   int preset_tasks = 0;
   {
@@ -72,6 +78,46 @@ void Run(PearlFlags& f, CLI::App* cmd) {
     config.loop.test_params = sim::GetFamily(test).OodParams();
   }
   ValidateFields(config, "apb pearl");
+  return config;
+}
+
+// The meta-training record of a policy file (policy files of apb pearl hold it, with the
+// encoder, since the test-only run was added).
+std::string RecordedMetaTraining(const std::string& policy) {
+  const h5::File file = h5::File::OpenReadOnly(policy);
+  if (!file.HasAttribute("/", "pearl_meta_training"))
+    file.Fail("/", "no attribute 'pearl_meta_training': not a policy file of apb pearl, or one "
+                   "written before they recorded their meta-training");
+  return file.ReadStringAttribute("/", "pearl_meta_training");
+}
+
+// --policy: no meta-training, the evaluation of a trained policy on this run's test tasks.
+void TestOnly(const PearlFlags& f, const rl::PearlRunConfig& config) {
+  if (!f.run.resume.empty()) throw Error("--policy runs no meta-training: nothing to --resume");
+  const std::string difference =
+      FirstTomlDifference(RecordedMetaTraining(f.policy), rl::PearlMetaTrainingToml(config));
+  if (!difference.empty())
+    throw Error("--policy " + f.policy + ": meta-trained with other settings than this run's (" +
+                difference + "); give the preset, --seed, --tasks and --set of its run");
+  const RunOutput out = RunOutput::For(RunDirectory(f.out, f.run), "pearl", config);
+  out.BeginUntrained(f.run.overwrite, "adaptation.csv");
+  std::printf("# no meta-training: the test of %s\n", f.policy.c_str());
+  const rl::PearlTestResult test = rl::TestPearlPolicy(config, f.policy);
+  const std::string family =
+      config.loop.test_family.empty() ? config.loop.family : config.loop.test_family;
+  const std::vector<double> params =
+      config.loop.test_params.empty() ? sim::GetFamily(family).OodParams() : config.loop.test_params;
+  rl::WriteTestEpisodesCsv(out.dir() + "/adaptation.csv", {test.last}, params,
+                           config.loop.eval_episodes, sim::GetFamily(family).Horizon(),
+                           {test.returns}, "apb pearl");
+  for (size_t t = 0; t < params.size(); ++t)
+    std::printf("# test task %s %g: last of %d episodes %.2f\n", family.c_str(), params[t],
+                config.loop.eval_episodes, test.last.returns[t]);
+}
+
+void Run(PearlFlags& f, CLI::App* cmd) {
+  const rl::PearlRunConfig config = Resolve(f, cmd);
+  if (!f.policy.empty()) return TestOnly(f, config);
   dist::Communicator& world = World();
   const RunFlags& run = f.run;
   rl::PearlLoop loop(config, &world);
@@ -105,6 +151,9 @@ void RegisterPearl(CLI::App& app) {
   cmd->add_option("--iterations", f->iterations, "meta-training iterations (the budget)");
   cmd->add_option("--seed", f->seed, "seed of tasks, networks, data and evaluation");
   cmd->add_option("--threads", f->threads, "worker threads (0: all cores)");
+  cmd->add_option("--policy", f->policy,
+                  "no meta-training: test this apb pearl policy.h5 (actor and encoder), "
+                  "meta-trained with this run's settings, on this run's test tasks");
   cmd->add_option("--set", f->run.sets, "preset override key=value (repeatable)");
   AddOutputFlags(cmd, &f->run);
   cmd->add_option("--out", f->out, "output directory (required unless --resume)");

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <limits>
+#include <sstream>
 
 #include "common/error.h"
 #include "common/file_checks.h"
@@ -198,6 +199,20 @@ void Preset::CheckAllKeysUsed(const std::vector<std::string>& ignored) const {
   for (const auto& k : keys)
     if (!used_.count(k) && !skipped(k)) unknown += (unknown.empty() ? "" : ", ") + k;
   if (!unknown.empty()) throw Error("preset " + source_ + ": unknown key(s): " + unknown);
+}
+
+std::string FirstTomlDifference(const std::string& there, const std::string& here) {
+  std::istringstream a(there), b(here);
+  std::string la, lb, table;
+  while (true) {
+    const bool more_a = static_cast<bool>(std::getline(a, la));
+    const bool more_b = static_cast<bool>(std::getline(b, lb));
+    if (!more_a && !more_b) return "";
+    if (!more_a) la = "(nothing)";
+    if (!more_b) lb = "(nothing)";
+    if (la != lb) return (table.empty() ? "" : table + " ") + "'" + la + "' there, '" + lb + "' here";
+    if (la.starts_with("[")) table = la;
+  }
 }
 
 }  // namespace apb::tool

@@ -58,6 +58,10 @@ class Preset {
   std::set<std::string> used_;
 };
 
+// The first line where two TOML documents differ ("[table] 'a line' there, 'b line' here"), or
+// "" if they are the same: what a check of one config against a recorded one reports.
+std::string FirstTomlDifference(const std::string& there, const std::string& here);
+
 // Reads the fields of a config's field table (common/config_fields.h) from a preset, below
 // `section` ("adapt": adapt.steps, adapt.td3.batch_size, ...); absent keys keep their value,
 // and a value outside the field's spec fails naming the file and the key.

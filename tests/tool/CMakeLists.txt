@@ -18,6 +18,8 @@ set_tests_properties(tool_version_test PROPERTIES PASS_REGULAR_EXPRESSION
 apb_add_test(tool_pearl_preset_test SOURCES pearl_preset_test.cc LIBS apb_tool)
 add_test(NAME tool_pearl_resume_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pearl_resume_test.sh $<TARGET_FILE:apb>)
+add_test(NAME tool_pearl_test_only_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pearl_test_only_test.sh $<TARGET_FILE:apb>)
 apb_add_test(tool_maml_preset_test SOURCES maml_preset_test.cc LIBS apb_tool)
 foreach(variant maml cavia)
   add_test(NAME tool_maml_resume_${variant}_test

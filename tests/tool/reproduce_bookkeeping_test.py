@@ -172,21 +172,19 @@ class GridTest(unittest.TestCase):
         self.assertEqual(grid.left_out(experiments, experiments[0]), "")
         self.assertEqual(report.not_in_grid(experiments[:1]),
                          "Every baseline is a unit of the grid on every experiment.")
-        self.assertIn("PEARL on `test-cheetah-dir` (no data/presets/pearl/<experiment>-reduced"
-                      ".toml); VariBAD on `test-cheetah-dir`", report.not_in_grid(experiments))
-        self.assertNotIn("MAML", report.not_in_grid(experiments))
+        self.assertEqual("Not in the grid: VariBAD on `test-cheetah-dir` (no data/presets/"
+                         "varibad/<experiment>-ood.toml).", report.not_in_grid(experiments))
 
     def test_a_shared_meta_training_is_tested_not_repeated(self):
         _, settings, units = grid.build("paper")
         by_id = by_id_of(units)
-        for m in ("maml", "anil", "cavia"):  # cheetah-dir: cheetah-vel's meta-training, seed by seed
+        for m in ("maml", "anil", "cavia", "pearl"):  # cheetah-dir: cheetah-vel's, seed by seed
             for seed in (1, 3):
                 u, donor = by_id[f"cheetah-dir/{m}/seed{seed}"], f"cheetah-vel/{m}/seed{seed}"
                 self.assertEqual((u.meta_trained_by, u.deps), (donor, [donor]))
             self.assertEqual(by_id[f"cheetah-vel/{m}/seed2"].meta_trained_by, "")
             self.assertEqual(by_id[f"ant-dir/{m}/seed1"].meta_trained_by, "")  # its own family
-        for m in ("pearl", "varibad"):
-            self.assertEqual(by_id[f"cheetah-dir/{m}/seed1"].meta_trained_by, "")
+        self.assertEqual(by_id["cheetah-dir/varibad/seed1"].meta_trained_by, "")  # no --policy
         u = by_id["cheetah-dir/anil/seed2"]
         args = commands.baseline_test_only(u, "/tmp/w", "/tmp/r/cheetah-vel/anil/seed2/policy.h5")
         self.assertEqual(args, ["maml", "--variant", "anil", "--preset",
@@ -351,9 +349,10 @@ class MetaDtStateTest(unittest.TestCase):
         store.write_unit(os.path.join(folder, "seed2"), {store.UNIT_JSON: "{}"})  # tested only
         # pre -10..-14, post -8, -10, ..., -16: first 2 iterations -10.5 -> -9, last 2 -13.5 -> -15
         gains = results_io.meta_train_gains(self.ctx.results, "test-cheetah-vel", "maml", 2)
-        self.assertEqual(gains, [((-10.5, -9.0), (-13.5, -15.0))])
-        with self.assertRaisesRegex(ValueError, "5 meta-iterations, fewer than 2 x 3"):
-            results_io.meta_train_gains(self.ctx.results, "test-cheetah-vel", "maml", 3)
+        self.assertEqual(gains, [(2, (-10.5, -9.0), (-13.5, -15.0))])
+        # a window past half the run: half of it (2 of 5)
+        self.assertEqual(results_io.meta_train_gains(self.ctx.results, "test-cheetah-vel",
+                                                     "maml", 3), gains)
 
     def test_figure5_curves_of_gradient_steps_and_of_episodes(self):
         # apb maml: two OOD tasks per gradient step, averaged; x = the batches spent before

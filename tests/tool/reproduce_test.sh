@@ -186,7 +186,7 @@ echo "reproduce_test: Meta-DT resumes at its stage, shares stages 1-2, regenerat
 # 7. the rest of the grid, then the figures twice (same document)
 "${repro[@]}" run --minutes 5 > "$work/run-all.log"
 "${repro[@]}" status > "$work/status.log"
-grep -q "43 units: 42 done, 1 not implemented" "$work/status.log" || { cat "$work/status.log"; fail "grid"; }
+grep -q "44 units: 43 done, 1 not implemented" "$work/status.log" || { cat "$work/status.log"; fail "grid"; }
 # the baselines of the experiment that has their presets: their test on the OOD task kept
 for f in maml/seed1/ood_curve.csv cavia/seed1/meta_train.csv pearl/seed1/adaptation.csv \
          varibad/seed1/adaptation.csv varibad/seed1/eval_episodes.csv \
@@ -196,20 +196,22 @@ done
 for f in medium.csv curve.csv config.toml command.txt; do
   [[ -s "$work/results/meta-dt-data/test-cheetah-vel/$f" ]] || fail "data unit file $f missing"
 done
-# the only HDF5 files in results/: apb maml's meta-trained policies (~300 KB at the presets'
-# sizes), which test-cheetah-dir's units test instead of meta-training again
+# the only HDF5 files in results/: the meta-trained policies of apb maml and apb pearl (a few
+# hundred KB at the presets' sizes), which test-cheetah-dir's units test instead of meta-training
 kept="$(cd "$work/results" && find . -name '*.h5' | sort | tr '\n' ' ')"
-[[ "$kept" == "./test-cheetah-vel/anil/seed1/policy.h5 ./test-cheetah-vel/cavia/seed1/policy.h5 ./test-cheetah-vel/maml/seed1/policy.h5 " ]] ||
-  fail "HDF5 files in results/ other than the MAML family's policies: $kept"
-for v in maml anil cavia; do
+[[ "$kept" == "./test-cheetah-vel/anil/seed1/policy.h5 ./test-cheetah-vel/cavia/seed1/policy.h5 ./test-cheetah-vel/maml/seed1/policy.h5 ./test-cheetah-vel/pearl/seed1/policy.h5 " ]] ||
+  fail "HDF5 files in results/ other than the MAML family's and PEARL's policies: $kept"
+for v in maml anil cavia pearl; do
   /usr/bin/python3 - "$work/results" "$v" <<'PY' || fail "test-cheetah-dir/$v/seed1 did not test test-cheetah-vel's policy"
 import json, os, sys
 results, v = sys.argv[1:]
 unit = json.load(open(os.path.join(results, "test-cheetah-dir", v, "seed1", "unit.json")))
 assert unit["meta_trained_by"] == f"test-cheetah-vel/{v}/seed1", unit
 assert unit["policy"]["file"].endswith(f"test-cheetah-vel/{v}/seed1/policy.h5"), unit
-assert not os.path.exists(os.path.join(results, "test-cheetah-dir", v, "seed1", "meta_train.csv"))
-command = open(os.path.join(results, "test-cheetah-dir", v, "seed1", "command.txt")).read()
+folder = os.path.join(results, "test-cheetah-dir", v, "seed1")
+assert not os.path.exists(os.path.join(folder, "curve.csv")), "a test-only unit meta-trained"
+assert os.path.exists(os.path.join(folder, "adaptation.csv" if v == "pearl" else "ood_curve.csv"))
+command = open(os.path.join(folder, "command.txt")).read()
 assert "--policy" in command and "cheetah-dir" in command, command
 PY
 done

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 
 #include "common/error.h"
 #include "common/lap_timer.h"
@@ -13,6 +14,10 @@
 
 namespace apb::rl {
 namespace {
+
+constexpr const char* kPolicyKind = "pearl-sac-tanh-gaussian";
+constexpr const char* kMetaTrainingAttribute = "pearl_meta_training";
+constexpr const char* kEnvStepsAttribute = "env_steps";
 
 enum Stream : uint64_t {
   kInit = 1, kTask = 2, kContext = 3, kBatch = 4, kZ = 5, kActor = 6, kEval = 7
@@ -355,10 +360,40 @@ void PearlLearner::Load(const h5::File& f, const std::string& g) {
 }
 
 void PearlLearner::SavePolicy(const std::string& path, const std::string& family,
-                              const std::vector<double>& params) const {
+                              const std::vector<double>& params, const std::string& meta_training,
+                              int64_t env_steps) const {
+  auto more = [&](h5::File& f) {
+    const storage::CheckpointEntry e[] = {
+        {"encoder", const_cast<nn::ParamSet*>(&encoder_params_), nullptr}};  // only read
+    storage::WriteCheckpointEntries(f, e);
+    f.WriteAttribute("/", kMetaTrainingAttribute, meta_training);
+    f.WriteAttribute("/", kEnvStepsAttribute, std::to_string(env_steps));
+  };
   SaveLearnerPolicy(path, sac_->networks().actor_params,
-                    {"pearl-sac-tanh-gaussian", 1, dims_.obs_dim + config_.latent, dims_.act_dim,
-                     sac_->actor_hidden(), family, params});
+                    {kPolicyKind, 1, dims_.obs_dim + config_.latent, dims_.act_dim,
+                     sac_->actor_hidden(), family, params},
+                    more);
+}
+
+int64_t PearlLearner::LoadActing(const std::string& path) {
+  int64_t env_steps = 0;
+  {
+    const h5::File f = h5::File::OpenReadOnly(path);
+    if (!f.HasAttribute("/", "policy_kind") ||
+        f.ReadStringAttribute("/", "policy_kind") != kPolicyKind)
+      f.Fail("/", std::string("not a policy file of apb pearl (policy_kind '") + kPolicyKind + "')");
+    if (!f.HasAttribute("/", kEnvStepsAttribute) || !f.Exists("encoder"))
+      f.Fail("/", "no encoder or env_steps: written by an apb pearl before policy files held them");
+    const std::string steps = f.ReadStringAttribute("/", kEnvStepsAttribute);
+    char* end = nullptr;
+    env_steps = std::strtoll(steps.c_str(), &end, 10);
+    if (steps.empty() || *end != '\0' || env_steps < 0)
+      f.Fail("/", "attribute env_steps '" + steps + "' is not a step count");
+  }
+  const storage::CheckpointEntry e[] = {{"actor", &sac_->networks().actor_params, nullptr},
+                                        {"encoder", &encoder_params_, nullptr}};
+  storage::LoadCheckpoint(path, e);
+  return env_steps;
 }
 
 void PearlLearner::SaveEncoder(const std::string& path) const {

@@ -108,8 +108,14 @@ class PearlLearner : public EvalPolicy {
 
   void Save(h5::File& f, const std::string& group) const;
   void Load(const h5::File& f, const std::string& group);
+  // The policy file: the actor (entry "actor"), the encoder (entry "encoder"), what it was
+  // trained on, the meta-training's settings (attribute pearl_meta_training) and its env steps.
   void SavePolicy(const std::string& path, const std::string& family,
-                  const std::vector<double>& params) const;
+                  const std::vector<double>& params, const std::string& meta_training,
+                  int64_t env_steps) const;
+  // Loads the actor and the encoder of such a file (sizes checked, errors name the file);
+  // returns its env steps.
+  int64_t LoadActing(const std::string& path);
   // The encoder's weights as an nn checkpoint (entry "encoder").
   void SaveEncoder(const std::string& path) const;
 

@@ -65,11 +65,6 @@ PearlLoop::PearlLoop(const PearlRunConfig& config, dist::Communicator* comm)
                                                              .seed = c.seed,
                                                              .num_threads = c.num_threads,
                                                              .options = options});
-  evaluator_ = std::make_unique<Evaluator>(
-      test_family, test_params_,
-      EvalProtocol{.episodes = c.eval_episodes, .mode = ActionMode::kDeterministic,
-                   .carry_context = true},
-      c.seed ^ kEvalSeedSalt, c.num_threads, options);
   rl_ = std::make_unique<MultiTaskReplay>(block.size(), c.buffer_size, ds, da);
   // whole episodes: a phase may overrun its budget by up to one episode
   encoder_capacity_ =
@@ -209,15 +204,35 @@ void PearlLoop::CountEnvSteps() {
   env_steps_ = static_cast<int64_t>(sum);
 }
 
+namespace {
+
+// A fresh evaluator each time: every evaluation starts its test environments from the same
+// streams (as the learner's evaluation z streams do), so the one evaluation of a test-only run
+// (TestPearlPolicy) is the same as the final one of the run that trained the policy.
+PearlTestResult TestPearl(const PearlRunConfig& config, const std::vector<double>& test_params,
+                          PearlLearner& learner, int64_t env_steps) {
+  const PearlLoopConfig& c = config.loop;
+  const std::string test_family = c.test_family.empty() ? c.family : c.test_family;
+  Evaluator evaluator(test_family, test_params,
+                      EvalProtocol{.episodes = c.eval_episodes, .mode = ActionMode::kDeterministic,
+                                   .carry_context = true},
+                      c.seed ^ kEvalSeedSalt, c.num_threads,
+                      sim::SimOptions{.never_terminate = c.never_terminate});
+  const EvalPoint all = evaluator.Run(learner, env_steps);
+  PearlTestResult out{{env_steps, {}}, evaluator.episode_returns()};
+  const size_t k = c.eval_episodes;
+  for (size_t t = 0; t < all.returns.size(); ++t)
+    out.last.returns.push_back(out.returns[t * k + k - 1]);
+  return out;
+}
+
+}  // namespace
+
 EvalPoint PearlLoop::Evaluate() {
   if (comm_->rank() > 0) return {env_steps_, {}};
-  const EvalPoint all = evaluator_->Run(*learner_, env_steps_);
-  const std::vector<double>& r = evaluator_->episode_returns();
-  const size_t k = config_.loop.eval_episodes;
-  EvalPoint last{env_steps_, {}};
-  for (size_t t = 0; t < all.returns.size(); ++t) last.returns.push_back(r[t * k + k - 1]);
-  eval_returns_.push_back(r);
-  return last;
+  PearlTestResult test = TestPearl(config_, test_params_, *learner_, env_steps_);
+  eval_returns_.push_back(std::move(test.returns));
+  return test.last;
 }
 
 void PearlLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
@@ -245,7 +260,29 @@ void PearlLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
 // ---- files ----
 
 void PearlLoop::SavePolicy(const std::string& path) const {
-  learner_->SavePolicy(path, config_.loop.family, config_.loop.params);
+  learner_->SavePolicy(path, config_.loop.family, config_.loop.params,
+                       PearlMetaTrainingToml(config_), env_steps_);
+}
+
+std::string PearlMetaTrainingToml(PearlRunConfig config) {
+  config.loop.test_family.clear();
+  config.loop.test_params.clear();
+  config.loop.eval_episodes = PearlLoopConfig{}.eval_episodes;
+  config.loop.num_threads = 0;
+  return ConfigToToml(config, "the settings of an apb pearl meta-training");
+}
+
+PearlTestResult TestPearlPolicy(const PearlRunConfig& config, const std::string& policy) {
+  config.Validate();
+  const PearlLoopConfig& c = config.loop;
+  const std::string test_family = c.test_family.empty() ? c.family : c.test_family;
+  const std::vector<double> test_params =
+      c.test_params.empty() ? sim::GetFamily(test_family).OodParams() : c.test_params;
+  const auto [ds, da] = sim::FamilyDims(c.family);
+  PearlLearner learner(config.pearl, config.sac,
+                       PearlDims{ds, da, static_cast<int>(c.params.size()), c.seed, nullptr});
+  const int64_t env_steps = learner.LoadActing(policy);
+  return TestPearl(config, test_params, learner, env_steps);
 }
 
 void PearlLoop::WriteFinalFiles(const std::string& dir) const {

@@ -157,7 +157,6 @@ class PearlLoop : public TrainingRun {
   std::vector<double> test_params_;
   std::unique_ptr<PearlLearner> learner_;
   std::unique_ptr<sim::BatchSim> sim_;  // tasks_per_iteration collection environments
-  std::unique_ptr<Evaluator> evaluator_;
   std::unique_ptr<MultiTaskReplay> rl_, enc_;
   int64_t encoder_capacity_ = 0;
   std::unique_ptr<dist::Communicator> own_comm_;  // one process: the local one
@@ -177,5 +176,19 @@ class PearlLoop : public TrainingRun {
   std::function<void()> checkpoint_hook_;
   nn::RowMatrix obs_, actions_;  // (collection envs x dim)
 };
+
+// One evaluation on the test tasks: the last episode's return per task at env_steps, and every
+// episode's (test tasks x eval_episodes, in episode order).
+struct PearlTestResult {
+  EvalPoint last;
+  std::vector<double> returns;
+};
+
+// The fields that decide a run's meta-trained policy and encoder (all but the test: its family,
+// tasks and episodes, and the thread count) as TOML; the policy file records them.
+std::string PearlMetaTrainingToml(PearlRunConfig config);
+// The evaluation of a policy file of apb pearl (actor and encoder) on config's test tasks:
+// the same as the final evaluation of the run that wrote it, when the test is the same.
+PearlTestResult TestPearlPolicy(const PearlRunConfig& config, const std::string& policy);
 
 }  // namespace apb::rl

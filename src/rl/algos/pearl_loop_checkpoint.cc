@@ -69,7 +69,6 @@ void PearlLoop::WriteState(h5::File& f) const {
   WriteRows(f, "loop/eval_returns", eval_returns_,
             test_params_.size() * config_.loop.eval_episodes);
   storage::MarkRankZero(f, "loop/eval_returns");
-  evaluator_->Save(f, "eval", /*envs_are_learners=*/false);
 }
 
 void PearlLoop::LoadCheckpoint(const std::string& path, const RunDescription& run) {
@@ -102,7 +101,6 @@ void PearlLoop::ReadState(const h5::File& f) {
   learner_->Load(f, "learner");
   rl_->Load(f, "replay");
   enc_->Load(f, "encoder_replay");
-  evaluator_->Load(f, "eval");
   if (sim_params != sim_params_) {  // the tasks' models, before the raw state
     sim_->SetParams(sim_params);
     sim_params_ = std::move(sim_params);
