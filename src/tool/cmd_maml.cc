@@ -126,12 +126,9 @@ std::string RecordedMetaTraining(const std::string& policy) {
 }
 
 void TestOnly(const MamlFlags& f, const rl::MamlRunConfig& config) {
-  if (!f.run.resume.empty()) throw Error("--policy runs no meta-training: nothing to --resume");
-  const std::string difference =
-      FirstTomlDifference(RecordedMetaTraining(f.policy), rl::MetaTrainingToml(config));
-  if (!difference.empty())
-    throw Error("--policy " + f.policy + ": meta-trained with other settings than this run's (" +
-                difference + "); give the preset, --variant, --seed and --set of its run");
+  RequireSameMetaTraining(f.run, f.policy, RecordedMetaTraining(f.policy),
+                          rl::MetaTrainingToml(config),
+                          "the preset, --variant, --seed and --set");
   const std::vector<float> theta = rl::LoadMamlTheta(f.policy, config);
   const RunOutput out = RunOutput::For(RunDirectory(f.out, f.run), "maml", config);
   out.BeginUntrained(f.run.overwrite, "ood_curve.csv");

@@ -93,20 +93,18 @@ std::string RecordedMetaTraining(const std::string& policy) {
 
 // --policy: no meta-training, the evaluation of a trained policy on this run's test tasks.
 void TestOnly(const PearlFlags& f, const rl::PearlRunConfig& config) {
-  if (!f.run.resume.empty()) throw Error("--policy runs no meta-training: nothing to --resume");
-  const std::string difference =
-      FirstTomlDifference(RecordedMetaTraining(f.policy), rl::PearlMetaTrainingToml(config));
-  if (!difference.empty())
-    throw Error("--policy " + f.policy + ": meta-trained with other settings than this run's (" +
-                difference + "); give the preset, --seed, --tasks and --set of its run");
+  RequireSameMetaTraining(f.run, f.policy, RecordedMetaTraining(f.policy),
+                          rl::PearlMetaTrainingToml(config),
+                          "the preset, --seed, --tasks and --set");
   const RunOutput out = RunOutput::For(RunDirectory(f.out, f.run), "pearl", config);
   out.BeginUntrained(f.run.overwrite, "adaptation.csv");
   std::printf("# no meta-training: the test of %s\n", f.policy.c_str());
   const rl::PearlTestResult test = rl::TestPearlPolicy(config, f.policy);
   const std::string family =
       config.loop.test_family.empty() ? config.loop.family : config.loop.test_family;
-  const std::vector<double> params =
-      config.loop.test_params.empty() ? sim::GetFamily(family).OodParams() : config.loop.test_params;
+  const std::vector<double> params = config.loop.test_params.empty()
+                                          ? sim::GetFamily(family).OodParams()
+                                          : config.loop.test_params;
   rl::WriteTestEpisodesCsv(out.dir() + "/adaptation.csv", {test.last}, params,
                            config.loop.eval_episodes, sim::GetFamily(family).Horizon(),
                            {test.returns}, "apb pearl");

@@ -210,7 +210,8 @@ std::string FirstTomlDifference(const std::string& there, const std::string& her
     if (!more_a && !more_b) return "";
     if (!more_a) la = "(nothing)";
     if (!more_b) lb = "(nothing)";
-    if (la != lb) return (table.empty() ? "" : table + " ") + "'" + la + "' there, '" + lb + "' here";
+    if (la != lb)
+      return (table.empty() ? "" : table + " ") + "'" + la + "' there, '" + lb + "' here";
     if (la.starts_with("[")) table = la;
   }
 }

@@ -13,6 +13,7 @@
 #include "nn/gemm.h"
 #include "storage/curve_file.h"
 #include "tool/invocation.h"
+#include "tool/preset.h"
 #include "tool/progress.h"
 
 namespace apb::tool {
@@ -174,6 +175,16 @@ void RunWithOutput(rl::TrainingRun& run, const RunOutput& out, const RunFlags& f
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::printf("time: %.2f s wall; %s\n", wall, run.TimingSummary().c_str());
+}
+
+void RequireSameMetaTraining(const RunFlags& flags, const std::string& policy,
+                             const std::string& recorded, const std::string& expected,
+                             const std::string& what_to_give) {
+  if (!flags.resume.empty()) throw Error("--policy runs no meta-training: nothing to --resume");
+  const std::string difference = FirstTomlDifference(recorded, expected);
+  if (!difference.empty())
+    throw Error("--policy " + policy + ": meta-trained with other settings than this run's (" +
+                difference + "); give " + what_to_give + " of its run");
 }
 
 }  // namespace apb::tool

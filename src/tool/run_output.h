@@ -57,6 +57,13 @@ class RunOutput {
   std::string dir_, command_, toml_, identity_, policy_file_, resume_hint_;
 };
 
+// Before a run that tests a trained policy instead of training (--policy FILE): refuses
+// --resume, and a FILE whose recorded meta-training settings (`recorded`, TOML) differ from this
+// run's (`expected`), naming the first difference and the flags (`flags`) that set them.
+void RequireSameMetaTraining(const RunFlags& flags, const std::string& policy,
+                             const std::string& recorded, const std::string& expected,
+                             const std::string& what_to_give);
+
 // Runs `run` to the end with a progress line and the files above. With flags.resume, first
 // loads the checkpoint of out's directory (a refusal changes nothing on disk).
 void RunWithOutput(rl::TrainingRun& run, const RunOutput& out, const RunFlags& flags);

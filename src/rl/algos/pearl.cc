@@ -381,7 +381,8 @@ int64_t PearlLearner::LoadActing(const std::string& path) {
     const h5::File f = h5::File::OpenReadOnly(path);
     if (!f.HasAttribute("/", "policy_kind") ||
         f.ReadStringAttribute("/", "policy_kind") != kPolicyKind)
-      f.Fail("/", std::string("not a policy file of apb pearl (policy_kind '") + kPolicyKind + "')");
+      f.Fail("/", std::string("not a policy file of apb pearl (policy_kind '") + kPolicyKind +
+                      "')");
     if (!f.HasAttribute("/", kEnvStepsAttribute) || !f.Exists("encoder"))
       f.Fail("/", "no encoder or env_steps: written by an apb pearl before policy files held them");
     const std::string steps = f.ReadStringAttribute("/", kEnvStepsAttribute);
