@@ -2,6 +2,7 @@
 finished unit's backbone, expert, preset or datasets changed since, blocked while a unit it
 needs is not done or its backbone is refused for the experiment's preset, "datasets gone" for a
 finished Meta-DT data unit whose datasets (not committed) are not in its work dir."""
+import dataclasses
 import os
 
 import numpy as np
@@ -85,6 +86,12 @@ def unit_states(ctx, units, hashes=None):
             if first != unit.id and states[first].state != "done":  # it trains them first
                 s.stages = {k: 1.0 for k in s.stages}  # (for the estimate alone)
                 s.detail = "; ".join(filter(None, [s.detail, f"stages 1-2 come from {first}"]))
+        if s.state in ("missing", "partial") and unit.meta_trained_by and \
+                states[unit.meta_trained_by].state == "done" and not runner.donor_policy(ctx, unit):
+            s.full_run = True
+            s.detail = "; ".join(filter(None, [s.detail, f"meta-trains in full: "
+                                               f"{unit.meta_trained_by} finished before results "
+                                               "kept its policy"]))
         if s.state in ("missing", "partial"):
             waiting = [f"{d} ({states[d].state})" if d in states else d for d in unit.deps
                        if states.get(d, store.State("missing")).state != "done"]
@@ -135,6 +142,8 @@ def remaining_minutes(unit, state, rate_table, settings, observed=None):
         return None
     if unit.kind == "meta-dt":  # what is left of its stages (those of its seed may be done)
         return rates.minutes(unit, rate_table, settings, state.stages)
+    if state.full_run:  # planned as a test of another unit's policy, which is not kept
+        unit = dataclasses.replace(unit, meta_trained_by="")
     m = (observed or {}).get(cost_key(unit)) or rates.minutes(unit, rate_table, settings)
     if m is None:
         return None

@@ -20,6 +20,7 @@ class State:
     detail: str = ""
     progress: float = 0.0  # fraction of a partial unit already done (for the estimate)
     stages: dict = dataclasses.field(default_factory=dict)  # meta-dt: {stage: fraction done}
+    full_run: bool = False  # a unit meant to test another's policy that must meta-train itself
 
 
 def verify(folder):

@@ -340,6 +340,24 @@ class MetaDtStateTest(unittest.TestCase):
         self.assertEqual((list(b.before), list(b.after), b.ood_steps), ([-3.0], [-1.5], 600))
         self.assertEqual((list(b.steps), b.returns[:, 0].tolist()), ([0, 200, 400], [-3, -2, -1.5]))
 
+    def test_a_test_only_unit_meta_trains_when_its_donor_kept_no_policy(self):
+        donor, unit = "test-cheetah-vel/maml/seed1", "test-cheetah-dir/maml/seed1"
+        self.assertEqual(self.states()[unit].detail, f"needs {donor} (missing)")
+        record = json.dumps({"preset_file": {"sha256": runner.sha256(self.unit(donor).preset_file)}})
+        store.write_unit(os.path.join(self.ctx.results, donor), {store.UNIT_JSON: record})
+        s = self.states()[unit]
+        self.assertEqual((s.state, s.full_run), ("missing", True))
+        self.assertIn("meta-trains in full: test-cheetah-vel/maml/seed1 finished before", s.detail)
+        table = {"cheetah": {"baselines": {"maml": {"s_fixed": 60.0, "s_per_iteration": 30.0}}}}
+        u = {v.id: v for v in self.units}[unit]
+        # the preset's 2 meta-iterations, not the test alone
+        self.assertEqual(grid_state.remaining_minutes(u, s, table, self.ctx.settings), 2.0)
+        store.write_unit(os.path.join(self.ctx.results, donor),
+                         {store.UNIT_JSON: record, runner.KEPT_POLICY: b"h5"}, replace=True)
+        s = self.states()[unit]
+        self.assertFalse(s.full_run)
+        self.assertEqual(grid_state.remaining_minutes(u, s, table, self.ctx.settings), 1.0)
+
     def test_in_distribution_gain_by_hand(self):
         folder = os.path.join(self.ctx.results, "test-cheetah-vel", "maml")
         rows = "".join(f"{i + 1},{-10 - i},{-8 - 2 * i},0.01,1\n" for i in range(5))
