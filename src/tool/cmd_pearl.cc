@@ -93,6 +93,7 @@ std::string RecordedMetaTraining(const std::string& policy) {
 
 // --policy: no meta-training, the evaluation of a trained policy on this run's test tasks.
 void TestOnly(const PearlFlags& f, const rl::PearlRunConfig& config) {
+  if (World().size() > 1) throw Error("--policy runs on one process, not under mpirun");
   RequireSameMetaTraining(f.run, f.policy, RecordedMetaTraining(f.policy),
                           rl::PearlMetaTrainingToml(config),
                           "the preset, --seed, --tasks and --set");
@@ -102,9 +103,7 @@ void TestOnly(const PearlFlags& f, const rl::PearlRunConfig& config) {
   const rl::PearlTestResult test = rl::TestPearlPolicy(config, f.policy);
   const std::string family =
       config.loop.test_family.empty() ? config.loop.family : config.loop.test_family;
-  const std::vector<double> params = config.loop.test_params.empty()
-                                          ? sim::GetFamily(family).OodParams()
-                                          : config.loop.test_params;
+  const std::vector<double>& params = config.loop.test_params;  // resolved: never empty
   rl::WriteTestEpisodesCsv(out.dir() + "/adaptation.csv", {test.last}, params,
                            config.loop.eval_episodes, sim::GetFamily(family).Horizon(),
                            {test.returns}, "apb pearl");

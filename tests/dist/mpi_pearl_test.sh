@@ -5,8 +5,8 @@
 # unevenly; with 5 some rank draws no slot of a meta-batch of 4); so does the end-of-run
 # checkpoint.h5, which rank 0 merges from the ranks' parts (all but rank 0's collection
 # environments). A checkpoint written by 2 ranks at iteration 2 resumes with 1 process and with
-# 3 ranks to the one-process run's end. More ranks than tasks are refused by name, on every
-# rank, without hanging.
+# 3 ranks to the one-process run's end. More ranks than tasks, and a test-only run (--policy)
+# under mpirun, are refused by name, on every rank, without hanging.
 #   mpi_pearl_test.sh PATH_TO_APB PATH_TO_MPIEXEC
 set -euo pipefail
 apb="$1"
@@ -81,4 +81,6 @@ done
 # refusals: they must name the problem and end every rank (timeout in ctest: never hang)
 expect_refusal "6 MPI ranks for 5 training tasks" "${mpirun[@]}" 6 "$apb" "${args[@]}" --threads 1 \
   --out "$work/r1"
+expect_refusal "--policy runs on one process" "${mpirun[@]}" 2 "$apb" "${args[@]}" --threads 1 \
+  --policy "$work/one/policy.h5" --out "$work/r2"
 echo "mpi_pearl_test: passed"
