@@ -44,7 +44,11 @@ def stale_check(unit, ctx, hashes):
         if unit.kind == "expert":
             return _changed(record, "expert", unit.expert_file, hashes)
         if unit.kind == "baseline":
-            return _changed(record, "preset_file", unit.preset_file, hashes)
+            reason = _changed(record, "preset_file", unit.preset_file, hashes)
+            if reason is None and "meta_trained_by" in record:  # the policy it tested
+                policy = os.path.join(ctx.results, record["meta_trained_by"], runner.KEPT_POLICY)
+                reason = _changed(record, "policy", policy, hashes)
+            return reason
         if unit.kind in ("meta-dt-data", "meta-dt"):
             return meta_dt.stale_reason(ctx, unit, record,
                                         lambda r, k, p: _changed(r, k, p, hashes))

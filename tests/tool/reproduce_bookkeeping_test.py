@@ -357,6 +357,17 @@ class MetaDtStateTest(unittest.TestCase):
         s = self.states()[unit]
         self.assertFalse(s.full_run)
         self.assertEqual(grid_state.remaining_minutes(u, s, table, self.ctx.settings), 1.0)
+        # done, then stale once the policy it tested is another
+        policy = os.path.join(self.ctx.results, donor, runner.KEPT_POLICY)
+        tested = {"preset_file": {"sha256": runner.sha256(u.preset_file)},
+                  "meta_trained_by": donor, "policy": {"sha256": runner.sha256(policy)}}
+        store.write_unit(os.path.join(self.ctx.results, unit), {store.UNIT_JSON: json.dumps(tested)})
+        self.assertEqual(self.states()[unit].state, "done")
+        store.write_unit(os.path.join(self.ctx.results, donor),
+                         {store.UNIT_JSON: record, runner.KEPT_POLICY: b"other"}, replace=True)
+        s = self.states()[unit]
+        self.assertEqual(s.state, "stale")
+        self.assertIn("made with another policy than the current", s.detail)
 
     def test_in_distribution_gain_by_hand(self):
         folder = os.path.join(self.ctx.results, "test-cheetah-vel", "maml")
