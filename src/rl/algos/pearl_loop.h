@@ -6,8 +6,9 @@
 // from the encoder buffer after every trajectory (the first into both buffers, the second into
 // the RL buffer only), then train_steps gradient steps of the learner (rl/algos/pearl.h).
 // The collection tasks run in lockstep in one BatchSim. Evaluation every eval_every iterations
-// on the test tasks (the OOD task): eval_episodes consecutive episodes per task with the context
-// carried across them (rl/evaluation.h), deterministic actions; the curve's point is the last
+// on the test tasks (the OOD task), each from the same environment and z streams:
+// eval_episodes consecutive episodes per task with the context carried across them
+// (rl/evaluation.h), deterministic actions; the curve's point is the last
 // episode's return (oyster's AverageReturn_all_test_tasks), at the training env steps so far.
 // Over MPI ranks (docs/distributed.md, "PEARL") each rank collects its own block of the
 // training tasks (the chosen tasks of an iteration that are its) and holds their buffers; every
