@@ -166,16 +166,23 @@ def fig5_section(datas, results, figures_dir):
                     f"{b.ood_steps:,} OOD steps" if b.ood_steps else "posterior, no gradient")
             budget = b.records[0].get("budget") or \
                 f"{b.records[0].get('iterations', '?')} meta-iterations"
-            rows.append(f"| {label} | {len(b.records)} | {pm(b.after)} | {test} | {budget} |")
+            # the test's last point that had spent no more OOD steps than APB's adaptation
+            within = np.flatnonzero(b.steps <= int(d.exp.adapt["steps"]))
+            at_apb = (f"{pm(b.returns[within[-1]])} ({int(b.steps[within[-1]]):,})"
+                      if within.size else "–")
+            rows.append(f"| {label} | {len(b.records)} | {pm(b.after)} | {at_apb} | {test} | "
+                        f"{budget} |")
         if not rows:
             continue
         p = d.better("apb")
         apb = (f"APB ({p} noise) ends at {pm(d.metrics('apb', p)[0])} over {d.seeds('apb', p)} "
                "seeds" if p else "APB has no finished adaptation unit here yet")
         out += [f"#### {title(d.exp)} (`{d.exp.name}`)", "",
-                "| method | seeds | OOD return at the end (mean ± std) | test on the OOD task "
-                "(mean over seeds) | budget (the presets say how it relates to the reference's) |",
-                "|---|---|---|---|---|", *rows, "",
+                "| method | seeds | OOD return at the end (mean ± std) | at APB's "
+                f"{int(d.exp.adapt['steps']):,} OOD steps (steps spent before it) | test on "
+                "the OOD task (mean over seeds) | budget (the presets say how it relates to the "
+                "reference's) |",
+                "|---|---|---|---|---|---|", *rows, "",
                 f"For comparison: {apb}.", ""]
         panels.append((title(d.exp), (f"APB, {p}", d.curves[("apb", p)]) if p else None, lines))
     if not panels:
