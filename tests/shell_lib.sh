@@ -38,3 +38,55 @@ start_and_kill() {
     fail "the run finished before it could be killed; nothing was tested"
   fi
 }
+
+# tiny_maml_preset VARIANT STEPS: an apb maml preset of seconds on point-reach for VARIANT's
+# section: 3 tasks of 4 trajectories, STEPS per environment, a 32-32 policy (CAVIA: 3 context
+# parameters), 2 test-time steps of 3 trajectories on two test tasks.
+tiny_maml_preset() {
+  cat <<TOML
+[$1]
+family = "point-reach"
+meta_batch = 3
+envs_per_learner = 4
+rollout_steps = 50
+resample_tasks = true
+never_terminate = true
+steps = $2
+eval_every = 500
+eval_episodes = 2
+[$1.learner]
+hidden = [32, 32]
+context_dim = 3
+[$1.test]
+params = [0.5, 2.0]
+steps = 2
+trajectories = 3
+TOML
+}
+
+# small_pearl_preset ITERATIONS: an apb pearl preset of seconds on point-reach: 2 training
+# tasks, 32-wide networks, evaluations every 2 iterations of 3 episodes on two test tasks.
+small_pearl_preset() {
+  cat <<TOML
+family = "point-reach"
+params = [0.5, 2.5]
+test_params = [1.5, 0.2]
+iterations = $1
+initial_steps = 100
+tasks_per_iteration = 2
+prior_steps = 50
+extra_posterior_steps = 50
+train_steps = 100
+buffer_size = 5000
+eval_every = 2
+eval_episodes = 3
+[pearl]
+encoder_hidden = [32, 32]
+policy_hidden = [32, 32]
+meta_batch = 2
+embedding_batch = 20
+[sac]
+hidden = [32, 32]
+batch_size = 32
+TOML
+}

@@ -10,24 +10,7 @@ variant="${2:-maml}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 source "$(dirname "$0")/../shell_lib.sh"
-cat > "$work/tiny.toml" <<TOML
-[$variant]
-family = "point-reach"
-meta_batch = 3
-envs_per_learner = 4
-rollout_steps = 50
-resample_tasks = true
-never_terminate = true
-steps = 4000
-eval_every = 500
-eval_episodes = 2
-[$variant.learner]
-hidden = [32, 32]
-context_dim = 3
-[$variant.test]
-steps = 2
-trajectories = 3
-TOML
+tiny_maml_preset "$variant" 4000 > "$work/tiny.toml"
 args=(maml --variant "$variant" --preset "$work/tiny.toml" --checkpoint-every 400 --seed 3)
 
 "$apb" "${args[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1 ||

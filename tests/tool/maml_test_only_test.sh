@@ -11,25 +11,7 @@ variant="${2:-maml}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 source "$(dirname "$0")/../shell_lib.sh"
-cat > "$work/tiny.toml" <<TOML
-[$variant]
-family = "point-reach"
-meta_batch = 3
-envs_per_learner = 4
-rollout_steps = 50
-resample_tasks = true
-never_terminate = true
-steps = 400
-eval_every = 200
-eval_episodes = 2
-[$variant.learner]
-hidden = [16, 16]
-context_dim = 3
-[$variant.test]
-params = [0.5, 2.0]
-steps = 3
-trajectories = 3
-TOML
+tiny_maml_preset "$variant" 400 > "$work/tiny.toml"
 args=(maml --variant "$variant" --preset "$work/tiny.toml" --seed 3)
 other_seed=(maml --variant "$variant" --preset "$work/tiny.toml" --seed 4)
 "$apb" "${args[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1 ||

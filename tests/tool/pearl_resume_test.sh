@@ -7,28 +7,7 @@ apb="$1"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 source "$(dirname "$0")/../shell_lib.sh"
-cat > "$work/small.toml" <<'TOML'
-family = "point-reach"
-params = [0.5, 2.5]
-test_params = [1.5]
-iterations = 12
-initial_steps = 100
-tasks_per_iteration = 2
-prior_steps = 50
-extra_posterior_steps = 50
-train_steps = 100
-buffer_size = 5000
-eval_every = 2
-eval_episodes = 3
-[pearl]
-encoder_hidden = [32, 32]
-policy_hidden = [32, 32]
-meta_batch = 2
-embedding_batch = 20
-[sac]
-hidden = [32, 32]
-batch_size = 32
-TOML
+small_pearl_preset 12 > "$work/small.toml"
 args=(pearl --preset "$work/small.toml" --checkpoint-every 2 --seed 3)
 
 "$apb" "${args[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1 ||

@@ -9,28 +9,7 @@ apb="$1"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 source "$(dirname "$0")/../shell_lib.sh"
-cat > "$work/small.toml" <<'TOML'
-family = "point-reach"
-params = [0.5, 2.5]
-test_params = [1.5, 0.2]
-iterations = 4
-initial_steps = 100
-tasks_per_iteration = 2
-prior_steps = 50
-extra_posterior_steps = 50
-train_steps = 50
-buffer_size = 5000
-eval_every = 2
-eval_episodes = 3
-[pearl]
-encoder_hidden = [16, 16]
-policy_hidden = [16, 16]
-meta_batch = 2
-embedding_batch = 20
-[sac]
-hidden = [16, 16]
-batch_size = 16
-TOML
+small_pearl_preset 4 > "$work/small.toml"
 args=(pearl --preset "$work/small.toml" --seed 3)
 other_seed=(pearl --preset "$work/small.toml" --seed 4)
 "$apb" "${args[@]}" --threads 2 --out "$work/full" > "$work/full.log" 2>&1 ||
