@@ -403,6 +403,23 @@ class MetaDtStateTest(unittest.TestCase):
         self.assertEqual((list(b.before), list(b.after)), ([-9.0], [-7.0]))
 
 
+    def test_figure5_reads_each_baseline_at_apbs_budget(self):
+        exp = next(e for e in self.ctx.experiments if e.name == "test-cheetah-vel")
+        budget = int(exp.adapt["steps"])
+        maml = os.path.join(self.ctx.results, "test-cheetah-vel", "maml", "seed1")
+        rows = "param,gradient_steps,env_steps,mean_return\n" + "".join(
+            f"-2,{k},{k * budget // 2},{-10 + k}\n" for k in range(5))  # 0, 1/2, 1, 3/2, 2 budgets
+        store.write_unit(maml, {"ood_curve.csv": rows, store.UNIT_JSON: "{}"})
+        figures = os.path.join(self.tmp.name, "figures")
+        os.makedirs(figures)
+        md = "\n".join(report.fig5_section([report.ExperimentData(self.ctx.results, exp)],
+                                            self.ctx.results, figures))
+        row = next(line for line in md.splitlines() if line.startswith("| MAML-TRPO |"))
+        # the end: -6 after 2 budgets; at APB's budget: the point after 2 steps (-8, at budget)
+        self.assertIn(f"| −6.0 ± 0.0 | −8.0 ± 0.0 ({budget:,}) |", row)
+        self.assertIn(f"at APB's {budget:,} OOD steps", md)
+
+
 class ProvenanceTest(unittest.TestCase):
     def test_check_names_the_differing_key(self):
         experiments, settings, _ = grid.build("test")
