@@ -17,7 +17,6 @@
 #include "common/error.h"
 #include "rl/algos/pearl_loop.h"
 #include "rl/test_episodes_file.h"
-#include "storage/hdf5.h"
 #include "sim/model.h"
 #include "sim/registry.h"
 #include "tool/commands.h"
@@ -81,20 +80,10 @@ rl::PearlRunConfig Resolve(PearlFlags& f, CLI::App* cmd) {
   return config;
 }
 
-// The meta-training record of a policy file (policy files of apb pearl hold it, with the
-// encoder, since the test-only run was added).
-std::string RecordedMetaTraining(const std::string& policy) {
-  const h5::File file = h5::File::OpenReadOnly(policy);
-  if (!file.HasAttribute("/", "pearl_meta_training"))
-    file.Fail("/", "no attribute 'pearl_meta_training': not a policy file of apb pearl, or one "
-                   "written before they recorded their meta-training");
-  return file.ReadStringAttribute("/", "pearl_meta_training");
-}
-
 // --policy: no meta-training, the evaluation of a trained policy on this run's test tasks.
 void TestOnly(const PearlFlags& f, const rl::PearlRunConfig& config) {
   if (World().size() > 1) throw Error("--policy runs on one process, not under mpirun");
-  RequireSameMetaTraining(f.run, f.policy, RecordedMetaTraining(f.policy),
+  RequireSameMetaTraining(f.run, f.policy, rl::PearlLearner::RecordedMetaTraining(f.policy),
                           rl::PearlMetaTrainingToml(config),
                           "the preset, --seed, --tasks and --set");
   const RunOutput out = RunOutput::For(RunDirectory(f.out, f.run), "pearl", config);

@@ -375,6 +375,15 @@ void PearlLearner::SavePolicy(const std::string& path, const std::string& family
                     more);
 }
 
+std::string PearlLearner::RecordedMetaTraining(const std::string& path) {
+  const h5::File f = h5::File::OpenReadOnly(path);
+  if (!f.HasAttribute("/", kMetaTrainingAttribute))
+    f.Fail("/", std::string("no attribute '") + kMetaTrainingAttribute +
+                    "': not a policy file of apb pearl, or one written before they recorded "
+                    "their meta-training");
+  return f.ReadStringAttribute("/", kMetaTrainingAttribute);
+}
+
 int64_t PearlLearner::LoadActing(const std::string& path) {
   int64_t env_steps = 0;
   {

@@ -116,6 +116,8 @@ class PearlLearner : public EvalPolicy {
   // Loads the actor and the encoder of such a file (sizes checked, errors name the file);
   // returns its env steps.
   int64_t LoadActing(const std::string& path);
+  // The meta-training settings such a file records (throws naming the file if it has none).
+  static std::string RecordedMetaTraining(const std::string& path);
   // The encoder's weights as an nn checkpoint (entry "encoder").
   void SaveEncoder(const std::string& path) const;
 
