@@ -217,6 +217,39 @@ TEST_P(MamlMath, FisherVectorIsTheKlHessian) {
   ExpectClose(fv, HdHessianVector(kl, x0, ToDouble(t.v)), 1e-5, "F v");
 }
 
+// The products restricted to a mask's blocks (the inner step's), and along a vector zero off
+// them (H (M u)): the wanted entries are the full call's bits, the others 0, and a sparse v
+// still gives the exact H v. Masks of MAML, ANIL (head, with and without the log-std) and
+// CAVIA (φ).
+TEST_P(MamlMath, MaskedProductsAreTheFullOnesOnTheMask) {
+  Tiny t(GetParam().first, GetParam().second);
+  const Ref<Hd> ref{*t.policy};
+  auto loss = [&](const std::vector<Hd>& x) { return ref.PgLoss(x, t.data); };
+  using P = PolicyPart;
+  std::vector<std::vector<float>> masks = {t.policy->Mask({P::kBody, P::kHead, P::kLogStd}),
+                                           t.policy->Mask({P::kHead, P::kLogStd}),
+                                           t.policy->Mask({P::kHead})};
+  if (t.shape.context_dim > 0) masks.push_back(t.policy->Mask({P::kContext}));
+  MamlPolicyWorkspace ws;
+  const size_t p = t.x.size();
+  std::vector<float> grad(p), hv(p), part(p), mv(p);
+  t.policy->PgGradient(t.x, t.data.Batch(), ws, grad);
+  t.policy->PgHessianVector(t.x, t.data.Batch(), t.v, ws, hv);
+  const std::vector<float> ls = t.policy->Mask({P::kLogStd});
+  for (size_t m = 0; m < masks.size(); ++m) {
+    const std::vector<float>& mask = masks[m];
+    t.policy->PgGradient(t.x, t.data.Batch(), ws, part, mask);
+    for (size_t i = 0; i < p; ++i)  // the log-std's entries are always formed
+      ASSERT_EQ(part[i], mask[i] != 0 || ls[i] != 0 ? grad[i] : 0.0f) << "mask " << m << " " << i;
+    t.policy->PgHessianVector(t.x, t.data.Batch(), t.v, ws, part, mask);
+    for (size_t i = 0; i < p; ++i)
+      ASSERT_EQ(part[i], mask[i] != 0 || ls[i] != 0 ? hv[i] : 0.0f) << "mask " << m << " " << i;
+    for (size_t i = 0; i < p; ++i) mv[i] = mask[i] * t.v[i];
+    t.policy->PgHessianVector(t.x, t.data.Batch(), mv, ws, part);
+    ExpectClose(part, HdHessianVector(loss, ToDouble(t.x), ToDouble(mv)), 1e-5, "H (M v)");
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Shapes, MamlMath,
                          ::testing::Values(std::pair{0, nn::Activation::kTanh},
                                            std::pair{2, nn::Activation::kTanh},

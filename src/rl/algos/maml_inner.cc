@@ -15,7 +15,7 @@ double Adapt(const InnerStep& s, std::span<const float> x, const PgBatch& train,
              InnerScratch& scratch, std::span<float> x_out) {
   const size_t n = x.size();
   Grow(scratch.a, n);
-  const double loss = s.policy->PgGradient(x, train, scratch.ws, scratch.a);
+  const double loss = s.policy->PgGradient(x, train, scratch.ws, scratch.a, s.mask);
   for (size_t i = 0; i < n; ++i) x_out[i] = x[i] - s.lr * s.mask[i] * scratch.a[i];
   return loss;
 }
@@ -42,7 +42,7 @@ void ForwardThroughInner(const InnerStep& s, std::span<const float> x, const PgB
     return;
   }
   Grow(scratch.b, n);
-  s.policy->PgHessianVector(x, train, v, scratch.ws, scratch.b);
+  s.policy->PgHessianVector(x, train, v, scratch.ws, scratch.b, s.mask);
   for (size_t i = 0; i < n; ++i) out[i] = v[i] - s.lr * s.mask[i] * scratch.b[i];
 }
 

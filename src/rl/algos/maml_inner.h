@@ -5,7 +5,8 @@
 //   the meta-gradient of an outer loss at x' is Jᵀ u = u - α H (M u),
 //   the Fisher product of TRPO through the step is Jᵀ F(x') J v,
 // each costing one exact Hessian-vector product of the inner loss (rl/algos/maml_policy.h).
-// First order drops H (J = I).
+// Only M's blocks of ∇L_in and of H v are formed, and H (M u) skips M u's zero blocks: ANIL's
+// and CAVIA's products cost less than MAML's. First order drops H (J = I).
 #pragma once
 
 #include <span>

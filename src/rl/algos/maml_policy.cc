@@ -56,6 +56,7 @@ MamlPolicy::MamlPolicy(const MamlPolicyShape& shape) : shape_(shape) {
   if (shape_.activation != nn::Activation::kTanh && shape_.activation != nn::Activation::kRelu)
     throw Error("maml policy: the hidden activation must be tanh or relu (the R-op knows these)");
   dims_ = MlpDims(shape_.obs_dim + shape_.context_dim, shape_.hidden, shape_.act_dim);
+  if (dims_.size() > 64) throw Error("maml policy: at most 63 hidden layers (SlabBlocks' bits)");
   mean_ = std::make_unique<nn::Mlp>(params_, "mean", 1, dims_, shape_.activation,
                                     nn::Activation::kNone, params_.AddGroup("mean"));
   log_std_ = std::make_unique<nn::LogStdParam>(params_, "log_std", 1, shape_.act_dim);
@@ -156,27 +157,54 @@ void MamlPolicy::Forward(std::span<const float> x, nn::ConstMatrixView obs,
   }
 }
 
+SlabBlocks MamlPolicy::NonzeroBlocks(std::span<const float> v) const {
+  const int layers = static_cast<int>(dims_.size()) - 1;
+  SlabBlocks b;
+  b.context = shape_.context_dim > 0;
+  if (v.empty()) {
+    b.layers = (uint64_t{1} << layers) - 1;
+    return b;
+  }
+  auto any = [&](int64_t off, int64_t n) {
+    return std::any_of(v.begin() + off, v.begin() + off + n, [](float e) { return e != 0.0f; });
+  };
+  for (int l = 0; l < layers; ++l)
+    if (any(weight_off_[l], dims_[l] * dims_[l + 1]) || any(bias_off_[l], dims_[l + 1]))
+      b.layers |= uint64_t{1} << l;
+  b.context = b.context && any(context_off_, shape_.context_dim);
+  return b;
+}
+
 void MamlPolicy::ForwardR(std::span<const float> x, std::span<const float> v,
-                          MamlPolicyWorkspace& ws) const {
+                          const SlabBlocks& v_blocks, MamlPolicyWorkspace& ws) const {
   const int64_t n = ws.in.rows();
   const int layers = static_cast<int>(dims_.size()) - 1;
   const int ds = shape_.obs_dim, k = shape_.context_dim;
-  if (k > 0) {
+  ws.r_in_live = v_blocks.context;
+  if (ws.r_in_live) {
     for (int64_t r = 0; r < n; ++r) {
       float* row = ws.r_in.data() + r * (ds + k);
       std::fill_n(row, ds, 0.0f);
       std::copy_n(v.data() + context_off_, k, row + ds);
     }
   }
+  ws.rh_live = 0;
   for (int l = 0; l < layers; ++l) {
     const float* in = l == 0 ? ws.in.data() : ws.h[l - 1].data();
+    const float* r_in = l == 0 ? ws.r_in.data() : ws.rh[l - 1].data();
+    const bool own = v_blocks.Layer(l), from_below = ws.RLive(l - 1);
     float* rz = ws.rh[l].data();
-    XWt(n, dims_[l], dims_[l + 1], in, W(v, l), 0.0f, rz);  // V h + c
-    AddBias(n, dims_[l + 1], B(v, l), rz);
-    if (l > 0 || k > 0) {  // + W R(h)
-      const float* r_in = l == 0 ? ws.r_in.data() : ws.rh[l - 1].data();
-      XWt(n, dims_[l], dims_[l + 1], r_in, W(x, l), 1.0f, rz);
+    if (!own && !from_below) {  // V = 0, c = 0 and R(h) = 0: R(z) = 0
+      std::fill_n(rz, n * dims_[l + 1], 0.0f);
+      continue;
     }
+    ws.rh_live |= uint64_t{1} << l;
+    if (own) {  // V h + c
+      XWt(n, dims_[l], dims_[l + 1], in, W(v, l), 0.0f, rz);
+      AddBias(n, dims_[l + 1], B(v, l), rz);
+    }
+    if (from_below)  // + W R(h)
+      XWt(n, dims_[l], dims_[l + 1], r_in, W(x, l), own ? 1.0f : 0.0f, rz);
     if (l + 1 < layers)  // R(h) = act'(z) R(z), in place
       nn::ActivationBackward(shape_.activation, n * dims_[l + 1], ws.h[l].data(), rz, rz);
   }
@@ -185,7 +213,9 @@ void MamlPolicy::ForwardR(std::span<const float> x, std::span<const float> v,
 // With hv non-empty: the R-op of this backward too,
 //   R(δ) = act'(z) R(dh) + act''(z) R(z) dh   (tanh: act'' R(z) = -2 h R(h); relu: 0),
 //   R(dW) = R(δ)ᵀ x + δᵀ R(x),  R(dh_prev) = R(δ) W + δ V.
+// A layer's input gradient is only formed while a wanted block lies below it.
 void MamlPolicy::Backward(std::span<const float> x, std::span<const float> v,
+                          const SlabBlocks& v_blocks, const SlabBlocks& wanted,
                           MamlPolicyWorkspace& ws, std::span<float> grad,
                           std::span<float> hv) const {
   const int64_t n = ws.in.rows();
@@ -193,6 +223,9 @@ void MamlPolicy::Backward(std::span<const float> x, std::span<const float> v,
   const int ds = shape_.obs_dim, k = shape_.context_dim;
   const bool g = !grad.empty(), r = !hv.empty();
   for (int l = layers - 1; l >= 0; --l) {
+    // a block below layer l is wanted: a lower layer, or φ
+    const bool wanted_below = wanted.context || (wanted.layers & ((uint64_t{1} << l) - 1)) != 0;
+    if (!wanted.Layer(l) && !wanted_below) break;
     const int64_t in_d = dims_[l], out = dims_[l + 1], count = n * out;
     const float *delta = ws.dh[l].data(), *rdelta = ws.rdh[l].data();
     if (l + 1 < layers) {
@@ -212,23 +245,26 @@ void MamlPolicy::Backward(std::span<const float> x, std::span<const float> v,
       }
     }
     const float* in = l == 0 ? ws.in.data() : ws.h[l - 1].data();
-    const float* r_in = l == 0 ? (k > 0 ? ws.r_in.data() : nullptr) : ws.rh[l - 1].data();
-    if (g) {
-      AddDtX(n, in_d, out, delta, in, grad.data() + weight_off_[l]);
-      AddColSums(n, out, 0, out, delta, grad.data() + bias_off_[l]);
+    const bool r_in_live = ws.RLive(l - 1);
+    const float* r_in = l == 0 ? ws.r_in.data() : ws.rh[l - 1].data();
+    if (wanted.Layer(l)) {
+      if (g) {
+        AddDtX(n, in_d, out, delta, in, grad.data() + weight_off_[l]);
+        AddColSums(n, out, 0, out, delta, grad.data() + bias_off_[l]);
+      }
+      if (r) {
+        AddDtX(n, in_d, out, rdelta, in, hv.data() + weight_off_[l]);
+        if (r_in_live) AddDtX(n, in_d, out, delta, r_in, hv.data() + weight_off_[l]);
+        AddColSums(n, out, 0, out, rdelta, hv.data() + bias_off_[l]);
+      }
     }
-    if (r) {
-      AddDtX(n, in_d, out, rdelta, in, hv.data() + weight_off_[l]);
-      if (r_in != nullptr) AddDtX(n, in_d, out, delta, r_in, hv.data() + weight_off_[l]);
-      AddColSums(n, out, 0, out, rdelta, hv.data() + bias_off_[l]);
-    }
-    if (l > 0 || k > 0) {
+    if (wanted_below) {
       float* dx = l > 0 ? ws.dh[l - 1].data() : ws.dx.data();
       float* rdx = l > 0 ? ws.rdh[l - 1].data() : ws.rdx.data();
       DW(n, in_d, out, delta, W(x, l), 0.0f, dx);
       if (r) {
         DW(n, in_d, out, rdelta, W(x, l), 0.0f, rdx);
-        DW(n, in_d, out, delta, W(v, l), 1.0f, rdx);
+        if (v_blocks.Layer(l)) DW(n, in_d, out, delta, W(v, l), 1.0f, rdx);
       }
       if (l == 0) {  // φ's gradient: the input gradient on its columns
         if (g) AddColSums(n, in_d, ds, k, dx, grad.data() + context_off_);
@@ -257,7 +293,8 @@ void MamlPolicy::LogProb(std::span<const float> x, nn::ConstMatrixView obs,
 }
 
 double MamlPolicy::PgGradient(std::span<const float> x, const PgBatch& b,
-                              MamlPolicyWorkspace& ws, std::span<float> grad) const {
+                              MamlPolicyWorkspace& ws, std::span<float> grad,
+                              std::span<const float> wanted) const {
   Forward(x, b.obs, ws);
   nn::CheckShape("maml policy action", b.action, b.obs.rows, shape_.act_dim);
   if (static_cast<int64_t>(grad.size()) != size() ||
@@ -281,18 +318,19 @@ double MamlPolicy::PgGradient(std::span<const float> x, const PgBatch& b,
     }
   }
   std::fill(grad.begin(), grad.end(), 0.0f);
-  Backward(x, {}, ws, grad, {});
+  Backward(x, {}, {}, NonzeroBlocks(wanted), ws, grad, {});
   for (int j = 0; j < da; ++j) grad[log_std_off_ + j] = static_cast<float>(d_ls[j]);
   return loss;
 }
 
 void MamlPolicy::PgHessianVector(std::span<const float> x, const PgBatch& b,
                                  std::span<const float> v, MamlPolicyWorkspace& ws,
-                                 std::span<float> hv) const {
+                                 std::span<float> hv, std::span<const float> wanted) const {
   if (static_cast<int64_t>(v.size()) != size() || static_cast<int64_t>(hv.size()) != size())
     throw Error("maml policy: PgHessianVector's v or hv has the wrong size");
   Forward(x, b.obs, ws);
-  ForwardR(x, v, ws);
+  const SlabBlocks v_blocks = NonzeroBlocks(v);
+  ForwardR(x, v, v_blocks, ws);
   const int64_t n = b.obs.rows;
   const int da = shape_.act_dim;
   const float *mu = ws.h.back().data(), *rmu = ws.rh.back().data();
@@ -311,7 +349,7 @@ void MamlPolicy::PgHessianVector(std::span<const float> x, const PgBatch& b,
     }
   }
   std::fill(hv.begin(), hv.end(), 0.0f);
-  Backward(x, v, ws, {}, hv);
+  Backward(x, v, v_blocks, NonzeroBlocks(wanted), ws, {}, hv);
   for (int j = 0; j < da; ++j) hv[log_std_off_ + j] = static_cast<float>(r_ls[j]);
 }
 
@@ -321,7 +359,7 @@ void MamlPolicy::FisherVector(std::span<const float> x, nn::ConstMatrixView obs,
   if (static_cast<int64_t>(v.size()) != size() || static_cast<int64_t>(fv.size()) != size())
     throw Error("maml policy: FisherVector's v or fv has the wrong size");
   Forward(x, obs, ws);
-  ForwardR(x, v, ws);
+  ForwardR(x, v, NonzeroBlocks(v), ws);
   const int64_t n = obs.rows;
   const int da = shape_.act_dim;
   const float *rmu = ws.rh.back().data(), *ls = x.data() + log_std_off_;
@@ -330,7 +368,7 @@ void MamlPolicy::FisherVector(std::span<const float> x, nn::ConstMatrixView obs,
     for (int j = 0; j < da; ++j)
       dmu[r * da + j] = static_cast<float>(std::exp(-2.0 * ls[j]) * rmu[r * da + j] / n);
   std::fill(fv.begin(), fv.end(), 0.0f);
-  Backward(x, {}, ws, fv, {});
+  Backward(x, {}, {}, NonzeroBlocks({}), ws, fv, {});
   for (int j = 0; j < da; ++j) fv[log_std_off_ + j] = 2.0f * v[log_std_off_ + j];
 }
 

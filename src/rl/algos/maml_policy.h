@@ -55,6 +55,18 @@ struct MamlPolicyWorkspace {
   std::vector<nn::RowMatrix> dh, rdh; // (n x dims[l+1]) dloss/dh and its R-op
   nn::RowMatrix delta, rdelta;        // (n x widest) dloss/dz of the current layer and R-op
   nn::RowMatrix dx, rdx;              // (n x widest) dloss/d(input) of the current layer
+  uint64_t rh_live = 0;               // bit l: rh[l] may be nonzero (else it is all zero)
+  bool r_in_live = false;             // r_in may be nonzero
+  // R of layer l's output (l = -1: of the input) may be nonzero
+  bool RLive(int l) const { return l < 0 ? r_in_live : (rh_live >> l) & 1u; }
+};
+
+// The blocks of the slab where a vector has a nonzero entry: each mean layer's weight and bias
+// together (bit l), and φ. The log-std is left out: its products are cheap and always done.
+struct SlabBlocks {
+  uint64_t layers = 0;
+  bool context = false;
+  bool Layer(int l) const { return (layers >> l) & 1u; }
 };
 
 class MamlPolicy {
@@ -82,12 +94,17 @@ class MamlPolicy {
   void LogProb(std::span<const float> x, nn::ConstMatrixView obs, nn::ConstMatrixView action,
                MamlPolicyWorkspace& ws, std::span<float> log_prob) const;
 
-  // grad (P) = ∇_x loss of the batch (overwritten); returns the loss.
+  // grad (P) = ∇_x loss of the batch (overwritten); returns the loss. With `wanted` (P, e.g.
+  // the inner step's mask), grad is computed only on the blocks where wanted has a nonzero
+  // entry and the log-std, and is 0 elsewhere: ANIL's head needs no backward pass through the
+  // body, CAVIA's φ no weight gradients. The entries computed are the bits of the full call.
   double PgGradient(std::span<const float> x, const PgBatch& b, MamlPolicyWorkspace& ws,
-                    std::span<float> grad) const;
-  // hv (P) = ∇²_x loss · v, exact (R-op); overwritten.
+                    std::span<float> grad, std::span<const float> wanted = {}) const;
+  // hv (P) = ∇²_x loss · v, exact (R-op); overwritten. `wanted` as for PgGradient. The
+  // products of v's all-zero blocks are skipped (v = M u for the inner step's mask M).
   void PgHessianVector(std::span<const float> x, const PgBatch& b, std::span<const float> v,
-                       MamlPolicyWorkspace& ws, std::span<float> hv) const;
+                       MamlPolicyWorkspace& ws, std::span<float> hv,
+                       std::span<const float> wanted = {}) const;
   // fv (P) = F v, F the Hessian in y at y = x of mean_r KL(π_x(s_r) ‖ π_y(s_r)) over obs:
   // Jᵀ Σ⁻¹ J / n on the mean's parameters (and φ), 2 I on the log-std; overwritten.
   void FisherVector(std::span<const float> x, nn::ConstMatrixView obs, std::span<const float> v,
@@ -97,11 +114,16 @@ class MamlPolicy {
   void Prepare(int64_t n, MamlPolicyWorkspace& ws) const;
   void BuildInput(std::span<const float> x, nn::ConstMatrixView obs,
                   MamlPolicyWorkspace& ws) const;
-  // R-forward along v after Forward: rh[l] = J_l v.
-  void ForwardR(std::span<const float> x, std::span<const float> v, MamlPolicyWorkspace& ws) const;
-  // Backward from dh.back() (and, with R, from rdh.back()) into grad (and hv).
-  void Backward(std::span<const float> x, std::span<const float> v, MamlPolicyWorkspace& ws,
-                std::span<float> grad, std::span<float> hv) const;
+  // Every block, or those where v is nonzero (v empty: every block).
+  SlabBlocks NonzeroBlocks(std::span<const float> v) const;
+  // R-forward along v after Forward: rh[l] = J_l v; skips the products of v's zero blocks.
+  void ForwardR(std::span<const float> x, std::span<const float> v, const SlabBlocks& v_blocks,
+                MamlPolicyWorkspace& ws) const;
+  // Backward from dh.back() (and, with R, from rdh.back()) into grad (and hv), on the wanted
+  // blocks only; it stops below the lowest wanted layer.
+  void Backward(std::span<const float> x, std::span<const float> v, const SlabBlocks& v_blocks,
+                const SlabBlocks& wanted, MamlPolicyWorkspace& ws, std::span<float> grad,
+                std::span<float> hv) const;
   const float* W(std::span<const float> x, int l) const { return x.data() + weight_off_[l]; }
   const float* B(std::span<const float> x, int l) const { return x.data() + bias_off_[l]; }
 
