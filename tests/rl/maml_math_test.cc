@@ -250,6 +250,36 @@ TEST_P(MamlMath, MaskedProductsAreTheFullOnesOnTheMask) {
   }
 }
 
+// A prepared point (what TRPO's CG iterations share per task) gives the bits of the products
+// that prepare their own, and a point is refused for products it was not prepared for.
+TEST_P(MamlMath, PreparedPointsGiveTheSameBits) {
+  Tiny t(GetParam().first, GetParam().second);
+  using P = PolicyPart;
+  const size_t p = t.x.size();
+  MamlPolicyWorkspace ws, other;
+  MamlPolicyPoint pg, fisher;
+  t.policy->PreparePgPoint(t.x, t.data.Batch(), other, pg);
+  t.policy->PrepareFisherPoint(t.x, nn::View(t.data.obs), fisher);
+  std::vector<float> want(p), got(p), mv(p);
+  for (const std::vector<float>& mask :
+       {t.policy->Mask({P::kBody, P::kHead, P::kLogStd}), t.policy->Mask({P::kHead, P::kLogStd}),
+        t.policy->Mask({P::kContext})}) {
+    for (size_t i = 0; i < p; ++i) mv[i] = mask[i] * t.v[i];
+    t.policy->PgHessianVector(t.x, t.data.Batch(), t.v, ws, want, mask);
+    t.policy->PgHessianVector(pg, t.x, t.data.Batch(), t.v, other, got, mask);
+    EXPECT_EQ(got, want);
+    t.policy->PgHessianVector(t.x, t.data.Batch(), mv, ws, want);
+    t.policy->PgHessianVector(pg, t.x, t.data.Batch(), mv, other, got);
+    EXPECT_EQ(got, want);
+  }
+  t.policy->FisherVector(t.x, nn::View(t.data.obs), t.v, ws, want);
+  t.policy->FisherVector(fisher, t.x, t.v, other, got);
+  EXPECT_EQ(got, want);
+  EXPECT_THROW(t.policy->PgHessianVector(fisher, t.x, t.data.Batch(), t.v, ws, got), Error);
+  const Data fewer = MakeData(4, t.shape.obs_dim, t.shape.act_dim, 12);
+  EXPECT_THROW(t.policy->PgHessianVector(pg, t.x, fewer.Batch(), t.v, ws, got), Error);
+}
+
 INSTANTIATE_TEST_SUITE_P(Shapes, MamlMath,
                          ::testing::Values(std::pair{0, nn::Activation::kTanh},
                                            std::pair{2, nn::Activation::kTanh},
@@ -272,7 +302,9 @@ void CheckMetaGradient(std::initializer_list<PolicyPart> adapted, bool context) 
   Adapt(step, t.x, t.data.Batch(), scratch, xp);
   MamlPolicyWorkspace ws;
   t.policy->PgGradient(xp, val.Batch(), ws, u);
-  BackThroughInner(step, t.x, t.data.Batch(), u, scratch, meta);
+  MamlPolicyPoint at;
+  t.policy->PreparePgPoint(t.x, t.data.Batch(), ws, at);
+  BackThroughInner(step, at, t.x, t.data.Batch(), u, scratch, meta);
 
   const Ref<Hd> ref{*t.policy};
   const Ref<double> ref_d{*t.policy};

@@ -143,6 +143,7 @@ class MamlLearner : public OnPolicyLearner {
   void InnerSteps(std::span<const float> x0, bool per_task_x0);
   void OldPolicy();
   TrpoResult OuterStep();
+  void PreparePoints();
   void MetaGradient(std::span<float> g);
   void FisherProduct(std::span<const float> v, std::span<float> out);
   LossAndKl Evaluate(std::span<const float> theta);
@@ -160,6 +161,9 @@ class MamlLearner : public OnPolicyLearner {
   int phase_ = 0;                 // 0: Sample with θ; 1: with the adapted parameters
   std::vector<float> adapted_;    // (K x P) θ'_k
   std::vector<float> task_out_;   // (K x P) per-task products, reduced in task order
+  // Per task, what the outer step's products share while CG iterates: the PG point at θ on
+  // the train rows (second order only) and the point at θ'_k on the valid rows.
+  std::vector<MamlPolicyPoint> train_points_, valid_points_;
   std::unique_ptr<TaskRows> train_, valid_;
   std::vector<float> old_log_prob_;  // (valid rows) log π_θ'_k at the old θ
   nn::RowMatrix old_mean_;           // (valid rows x act_dim)

@@ -20,8 +20,9 @@ double Adapt(const InnerStep& s, std::span<const float> x, const PgBatch& train,
   return loss;
 }
 
-void BackThroughInner(const InnerStep& s, std::span<const float> x, const PgBatch& train,
-                      std::span<const float> u, InnerScratch& scratch, std::span<float> out) {
+void BackThroughInner(const InnerStep& s, const MamlPolicyPoint& at, std::span<const float> x,
+                      const PgBatch& train, std::span<const float> u, InnerScratch& scratch,
+                      std::span<float> out) {
   const size_t n = x.size();
   if (s.first_order) {
     std::copy(u.begin(), u.end(), out.begin());
@@ -30,19 +31,20 @@ void BackThroughInner(const InnerStep& s, std::span<const float> x, const PgBatc
   Grow(scratch.a, n);
   Grow(scratch.b, n);
   for (size_t i = 0; i < n; ++i) scratch.a[i] = s.mask[i] * u[i];
-  s.policy->PgHessianVector(x, train, scratch.a, scratch.ws, scratch.b);
+  s.policy->PgHessianVector(at, x, train, scratch.a, scratch.ws, scratch.b);
   for (size_t i = 0; i < n; ++i) out[i] = u[i] - s.lr * scratch.b[i];
 }
 
-void ForwardThroughInner(const InnerStep& s, std::span<const float> x, const PgBatch& train,
-                         std::span<const float> v, InnerScratch& scratch, std::span<float> out) {
+void ForwardThroughInner(const InnerStep& s, const MamlPolicyPoint& at, std::span<const float> x,
+                         const PgBatch& train, std::span<const float> v, InnerScratch& scratch,
+                         std::span<float> out) {
   const size_t n = x.size();
   if (s.first_order) {
     std::copy(v.begin(), v.end(), out.begin());
     return;
   }
   Grow(scratch.b, n);
-  s.policy->PgHessianVector(x, train, v, scratch.ws, scratch.b, s.mask);
+  s.policy->PgHessianVector(at, x, train, v, scratch.ws, scratch.b, s.mask);
   for (size_t i = 0; i < n; ++i) out[i] = v[i] - s.lr * s.mask[i] * scratch.b[i];
 }
 

@@ -32,11 +32,14 @@ struct InnerScratch {
 // x_out = x - α M ∇L_in(x) on `train`; returns L_in(x).
 double Adapt(const InnerStep& s, std::span<const float> x, const PgBatch& train,
              InnerScratch& scratch, std::span<float> x_out);
-// out = Jᵀ u = u - α H(x) (M u) (first order: u).
-void BackThroughInner(const InnerStep& s, std::span<const float> x, const PgBatch& train,
-                      std::span<const float> u, InnerScratch& scratch, std::span<float> out);
+// out = Jᵀ u = u - α H(x) (M u) (first order: u). `at`: the policy's PG point at x on train
+// (MamlPolicy::PreparePgPoint), shared by every product of an outer step.
+void BackThroughInner(const InnerStep& s, const MamlPolicyPoint& at, std::span<const float> x,
+                      const PgBatch& train, std::span<const float> u, InnerScratch& scratch,
+                      std::span<float> out);
 // out = J v = v - α M H(x) v (first order: v).
-void ForwardThroughInner(const InnerStep& s, std::span<const float> x, const PgBatch& train,
-                         std::span<const float> v, InnerScratch& scratch, std::span<float> out);
+void ForwardThroughInner(const InnerStep& s, const MamlPolicyPoint& at, std::span<const float> x,
+                         const PgBatch& train, std::span<const float> v, InnerScratch& scratch,
+                         std::span<float> out);
 
 }  // namespace apb::rl

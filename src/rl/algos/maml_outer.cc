@@ -21,13 +21,25 @@ void MamlLearner::ReduceTasks(std::span<float> out) {
   }
 }
 
+void MamlLearner::PreparePoints() {
+  const int k = dims_.num_learners;
+  train_points_.resize(k);  // left unprepared in first order, where nothing reads them
+  valid_points_.resize(k);
+  tbb::parallel_for(0, k, [&](int t) {
+    if (!config_.first_order)
+      policy_->PreparePgPoint(theta(), Batch(*train_, t), scratch_->local().inner.ws,
+                              train_points_[t]);
+    policy_->PrepareFisherPoint(adapted(t), Batch(*valid_, t).obs, valid_points_[t]);
+  });
+}
+
 void MamlLearner::MetaGradient(std::span<float> g) {
   const size_t p = policy_->size();
   tbb::parallel_for(0, dims_.num_learners, [&](int k) {
     Scratch& s = scratch_->local();
     s.p.resize(p);
     policy_->PgGradient(adapted(k), Batch(*valid_, k), s.inner.ws, s.p);
-    BackThroughInner(step_, theta(), Batch(*train_, k), s.p, s.inner,
+    BackThroughInner(step_, train_points_[k], theta(), Batch(*train_, k), s.p, s.inner,
                      {task_out_.data() + k * p, p});
   });
   ReduceTasks(g);
@@ -40,9 +52,10 @@ void MamlLearner::FisherProduct(std::span<const float> v, std::span<float> out) 
     s.p.resize(p);
     s.q.resize(p);
     const PgBatch train = Batch(*train_, k);
-    ForwardThroughInner(step_, theta(), train, v, s.inner, s.p);
-    policy_->FisherVector(adapted(k), Batch(*valid_, k).obs, s.p, s.inner.ws, s.q);
-    BackThroughInner(step_, theta(), train, s.q, s.inner, {task_out_.data() + k * p, p});
+    ForwardThroughInner(step_, train_points_[k], theta(), train, v, s.inner, s.p);
+    policy_->FisherVector(valid_points_[k], adapted(k), s.p, s.inner.ws, s.q);
+    BackThroughInner(step_, train_points_[k], theta(), train, s.q, s.inner,
+                     {task_out_.data() + k * p, p});
   });
   ReduceTasks(out);
 }
@@ -88,6 +101,7 @@ LossAndKl MamlLearner::Evaluate(std::span<const float> theta) {
 TrpoResult MamlLearner::OuterStep() {
   const size_t p = policy_->size();
   std::vector<float> g(p);
+  PreparePoints();
   MetaGradient(g);
   double loss_before = 0.0;  // the surrogate at θ: ratio 1
   for (int t = 0; t < dims_.num_learners; ++t) {

@@ -104,23 +104,32 @@ nn::ConstMatrixView MamlPolicy::LogStd(std::span<const float> x) const {
 }
 
 nn::ConstMatrixView MamlPolicy::Mean(const MamlPolicyWorkspace& ws) const {
-  return nn::View(ws.h.back());
+  return nn::View(ws.point.h.back());
 }
 
-void MamlPolicy::Prepare(int64_t n, MamlPolicyWorkspace& ws) const {
+void MamlPolicy::FitPoint(int64_t n, bool with_dh, MamlPolicyPoint& p) const {
+  const int layers = static_cast<int>(dims_.size()) - 1;
+  Fit(p.in, n, dims_[0]);
+  p.h.resize(layers);
+  p.dh.resize(with_dh ? layers : 0);
+  for (int l = 0; l < layers; ++l) {
+    Fit(p.h[l], n, dims_[l + 1]);
+    if (with_dh) Fit(p.dh[l], n, dims_[l + 1]);
+  }
+  p.dh_serves = {};
+}
+
+void MamlPolicy::FitScratch(int64_t n, MamlPolicyWorkspace& ws) const {
   const int layers = static_cast<int>(dims_.size()) - 1;
   const int64_t widest = *std::max_element(dims_.begin(), dims_.end());
-  Fit(ws.in, n, dims_[0]);
   Fit(ws.r_in, n, dims_[0]);
-  ws.h.resize(layers);
   ws.rh.resize(layers);
-  ws.dh.resize(layers);
   ws.rdh.resize(layers);
+  ws.dh.resize(layers);
   for (int l = 0; l < layers; ++l) {
-    Fit(ws.h[l], n, dims_[l + 1]);
     Fit(ws.rh[l], n, dims_[l + 1]);
-    Fit(ws.dh[l], n, dims_[l + 1]);
     Fit(ws.rdh[l], n, dims_[l + 1]);
+    Fit(ws.dh[l], n, dims_[l + 1]);
   }
   Fit(ws.delta, n, widest);
   Fit(ws.rdelta, n, widest);
@@ -128,33 +137,41 @@ void MamlPolicy::Prepare(int64_t n, MamlPolicyWorkspace& ws) const {
   Fit(ws.rdx, n, widest);
 }
 
-void MamlPolicy::BuildInput(std::span<const float> x, nn::ConstMatrixView obs,
-                            MamlPolicyWorkspace& ws) const {
+void MamlPolicy::CheckSizes(std::span<const float> x, std::span<const float> v,
+                            std::span<const float> out, const char* what) const {
+  if (static_cast<int64_t>(x.size()) != size() || static_cast<int64_t>(v.size()) != size() ||
+      static_cast<int64_t>(out.size()) != size())
+    throw Error(std::string("maml policy: ") + what + "'s x, v or output is not " +
+                std::to_string(size()) + " floats (the slab)");
+}
+
+void MamlPolicy::ForwardInto(std::span<const float> x, nn::ConstMatrixView obs, bool with_dh,
+                             MamlPolicyPoint& p) const {
   if (static_cast<int64_t>(x.size()) != size())
     throw Error("maml policy: a parameter vector of " + std::to_string(x.size()) +
                 " floats for a slab of " + std::to_string(size()));
   nn::CheckShape("maml policy obs", obs, obs.rows, shape_.obs_dim);
-  Prepare(obs.rows, ws);
+  const int64_t n = obs.rows;
+  FitPoint(n, with_dh, p);
   const int ds = shape_.obs_dim, k = shape_.context_dim;
-  for (int64_t r = 0; r < obs.rows; ++r) {
-    float* row = ws.in.data() + r * (ds + k);
+  for (int64_t r = 0; r < n; ++r) {
+    float* row = p.in.data() + r * (ds + k);
     std::copy_n(obs.Row(r), ds, row);
     if (k > 0) std::copy_n(x.data() + context_off_, k, row + ds);
+  }
+  const int layers = static_cast<int>(dims_.size()) - 1;
+  for (int l = 0; l < layers; ++l) {
+    const float* in = l == 0 ? p.in.data() : p.h[l - 1].data();
+    float* out = p.h[l].data();
+    XWt(n, dims_[l], dims_[l + 1], in, W(x, l), 0.0f, out);
+    AddBias(n, dims_[l + 1], B(x, l), out);
+    if (l + 1 < layers) nn::ActivationForward(shape_.activation, n * dims_[l + 1], out);
   }
 }
 
 void MamlPolicy::Forward(std::span<const float> x, nn::ConstMatrixView obs,
                          MamlPolicyWorkspace& ws) const {
-  BuildInput(x, obs, ws);
-  const int64_t n = obs.rows;
-  const int layers = static_cast<int>(dims_.size()) - 1;
-  for (int l = 0; l < layers; ++l) {
-    const float* in = l == 0 ? ws.in.data() : ws.h[l - 1].data();
-    float* out = ws.h[l].data();
-    XWt(n, dims_[l], dims_[l + 1], in, W(x, l), 0.0f, out);
-    AddBias(n, dims_[l + 1], B(x, l), out);
-    if (l + 1 < layers) nn::ActivationForward(shape_.activation, n * dims_[l + 1], out);
-  }
+  ForwardInto(x, obs, true, ws.point);
 }
 
 SlabBlocks MamlPolicy::NonzeroBlocks(std::span<const float> v) const {
@@ -175,11 +192,70 @@ SlabBlocks MamlPolicy::NonzeroBlocks(std::span<const float> v) const {
   return b;
 }
 
-void MamlPolicy::ForwardR(std::span<const float> x, std::span<const float> v,
-                          const SlabBlocks& v_blocks, MamlPolicyWorkspace& ws) const {
-  const int64_t n = ws.in.rows();
+double MamlPolicy::PgTop(std::span<const float> x, const PgBatch& b, MamlPolicyPoint& p,
+                         std::span<double> d_ls) const {
+  nn::CheckShape("maml policy action", b.action, b.obs.rows, shape_.act_dim);
+  if (static_cast<int64_t>(b.weight.size()) != b.obs.rows)
+    throw Error("maml policy: a policy-gradient batch's weights are not one per row");
+  const int64_t n = b.obs.rows;
+  const int da = shape_.act_dim;
+  const float* mu = p.h.back().data();
+  const float* ls = x.data() + log_std_off_;
+  float* dmu = p.dh.back().data();
+  std::fill(d_ls.begin(), d_ls.end(), 0.0);
+  double loss = 0.0;
+  for (int64_t r = 0; r < n; ++r) {
+    const double w = b.weight[r];
+    for (int j = 0; j < da; ++j) {
+      const double d = double(b.action.Row(r)[j]) - mu[r * da + j];
+      const double e2 = std::exp(-2.0 * ls[j]);
+      dmu[r * da + j] = static_cast<float>(-w * d * e2);
+      d_ls[j] -= w * (d * d * e2 - 1.0);
+      loss -= w * (-0.5 * d * d * e2 - ls[j] - kHalfLog2Pi);
+    }
+  }
+  return loss;
+}
+
+void MamlPolicy::PlainBackward(std::span<const float> x, const MamlPolicyPoint& p,
+                               std::vector<nn::RowMatrix>& dh, const SlabBlocks& wanted,
+                               MamlPolicyWorkspace& ws, std::span<float> grad) const {
+  const int64_t n = p.in.rows();
   const int layers = static_cast<int>(dims_.size()) - 1;
   const int ds = shape_.obs_dim, k = shape_.context_dim;
+  FitScratch(n, ws);
+  for (int l = layers - 1; l >= 0; --l) {
+    // a block below layer l is wanted: a lower layer, or φ
+    const bool wanted_below = wanted.context || (wanted.layers & ((uint64_t{1} << l) - 1)) != 0;
+    if (!wanted.Layer(l) && !wanted_below) break;
+    const int64_t in_d = dims_[l], out = dims_[l + 1];
+    const float* delta = dh[l].data();
+    if (l + 1 < layers) {
+      nn::ActivationBackward(shape_.activation, n * out, p.h[l].data(), dh[l].data(),
+                             ws.delta.data());
+      delta = ws.delta.data();
+    }
+    const float* in = l == 0 ? p.in.data() : p.h[l - 1].data();
+    if (wanted.Layer(l) && !grad.empty()) {
+      AddDtX(n, in_d, out, delta, in, grad.data() + weight_off_[l]);
+      AddColSums(n, out, 0, out, delta, grad.data() + bias_off_[l]);
+    }
+    if (wanted_below) {
+      float* dx = l > 0 ? dh[l - 1].data() : ws.dx.data();
+      DW(n, in_d, out, delta, W(x, l), 0.0f, dx);
+      if (l == 0 && !grad.empty())  // φ's gradient: the input gradient on its columns
+        AddColSums(n, in_d, ds, k, dx, grad.data() + context_off_);
+    }
+  }
+}
+
+void MamlPolicy::ForwardR(const MamlPolicyPoint& p, std::span<const float> x,
+                          std::span<const float> v, const SlabBlocks& v_blocks,
+                          MamlPolicyWorkspace& ws) const {
+  const int64_t n = p.in.rows();
+  const int layers = static_cast<int>(dims_.size()) - 1;
+  const int ds = shape_.obs_dim, k = shape_.context_dim;
+  FitScratch(n, ws);
   ws.r_in_live = v_blocks.context;
   if (ws.r_in_live) {
     for (int64_t r = 0; r < n; ++r) {
@@ -190,7 +266,7 @@ void MamlPolicy::ForwardR(std::span<const float> x, std::span<const float> v,
   }
   ws.rh_live = 0;
   for (int l = 0; l < layers; ++l) {
-    const float* in = l == 0 ? ws.in.data() : ws.h[l - 1].data();
+    const float* in = l == 0 ? p.in.data() : p.h[l - 1].data();
     const float* r_in = l == 0 ? ws.r_in.data() : ws.rh[l - 1].data();
     const bool own = v_blocks.Layer(l), from_below = ws.RLive(l - 1);
     float* rz = ws.rh[l].data();
@@ -206,70 +282,50 @@ void MamlPolicy::ForwardR(std::span<const float> x, std::span<const float> v,
     if (from_below)  // + W R(h)
       XWt(n, dims_[l], dims_[l + 1], r_in, W(x, l), own ? 1.0f : 0.0f, rz);
     if (l + 1 < layers)  // R(h) = act'(z) R(z), in place
-      nn::ActivationBackward(shape_.activation, n * dims_[l + 1], ws.h[l].data(), rz, rz);
+      nn::ActivationBackward(shape_.activation, n * dims_[l + 1], p.h[l].data(), rz, rz);
   }
 }
 
-// With hv non-empty: the R-op of this backward too,
-//   R(δ) = act'(z) R(dh) + act''(z) R(z) dh   (tanh: act'' R(z) = -2 h R(h); relu: 0),
-//   R(dW) = R(δ)ᵀ x + δᵀ R(x),  R(dh_prev) = R(δ) W + δ V.
-// A layer's input gradient is only formed while a wanted block lies below it.
-void MamlPolicy::Backward(std::span<const float> x, std::span<const float> v,
-                          const SlabBlocks& v_blocks, const SlabBlocks& wanted,
-                          MamlPolicyWorkspace& ws, std::span<float> grad,
-                          std::span<float> hv) const {
-  const int64_t n = ws.in.rows();
+// R(δ) = act'(z) R(dh) + act''(z) R(z) dh   (tanh: act'' R(z) = -2 h R(h); relu: 0),
+// R(dW) = R(δ)ᵀ x + δᵀ R(x),  R(dh_prev) = R(δ) W + δ V.
+void MamlPolicy::BackwardR(const MamlPolicyPoint& p, std::span<const float> x,
+                           std::span<const float> v, const SlabBlocks& v_blocks,
+                           const SlabBlocks& wanted, MamlPolicyWorkspace& ws,
+                           std::span<float> hv) const {
+  const int64_t n = p.in.rows();
   const int layers = static_cast<int>(dims_.size()) - 1;
   const int ds = shape_.obs_dim, k = shape_.context_dim;
-  const bool g = !grad.empty(), r = !hv.empty();
   for (int l = layers - 1; l >= 0; --l) {
-    // a block below layer l is wanted: a lower layer, or φ
     const bool wanted_below = wanted.context || (wanted.layers & ((uint64_t{1} << l) - 1)) != 0;
     if (!wanted.Layer(l) && !wanted_below) break;
     const int64_t in_d = dims_[l], out = dims_[l + 1], count = n * out;
-    const float *delta = ws.dh[l].data(), *rdelta = ws.rdh[l].data();
+    const float *delta = p.dh[l].data(), *rdelta = ws.rdh[l].data();
     if (l + 1 < layers) {
-      const float* h = ws.h[l].data();
-      nn::ActivationBackward(shape_.activation, count, h, ws.dh[l].data(), ws.delta.data());
+      const float *h = p.h[l].data(), *rh = ws.rh[l].data(), *dh = p.dh[l].data(),
+                  *rdh = ws.rdh[l].data();
+      nn::ActivationBackward(shape_.activation, count, h, dh, ws.delta.data());
       delta = ws.delta.data();
-      if (r) {
-        const float *rh = ws.rh[l].data(), *dh = ws.dh[l].data(), *rdh = ws.rdh[l].data();
-        float* rd = ws.rdelta.data();
-        if (shape_.activation == nn::Activation::kTanh) {
-          for (int64_t i = 0; i < count; ++i)
-            rd[i] = (1.0f - h[i] * h[i]) * rdh[i] - 2.0f * h[i] * rh[i] * dh[i];
-        } else {
-          for (int64_t i = 0; i < count; ++i) rd[i] = h[i] > 0.0f ? rdh[i] : 0.0f;
-        }
-        rdelta = rd;
+      float* rd = ws.rdelta.data();
+      if (shape_.activation == nn::Activation::kTanh) {
+        for (int64_t i = 0; i < count; ++i)
+          rd[i] = (1.0f - h[i] * h[i]) * rdh[i] - 2.0f * h[i] * rh[i] * dh[i];
+      } else {
+        for (int64_t i = 0; i < count; ++i) rd[i] = h[i] > 0.0f ? rdh[i] : 0.0f;
       }
+      rdelta = rd;
     }
-    const float* in = l == 0 ? ws.in.data() : ws.h[l - 1].data();
-    const bool r_in_live = ws.RLive(l - 1);
+    const float* in = l == 0 ? p.in.data() : p.h[l - 1].data();
     const float* r_in = l == 0 ? ws.r_in.data() : ws.rh[l - 1].data();
     if (wanted.Layer(l)) {
-      if (g) {
-        AddDtX(n, in_d, out, delta, in, grad.data() + weight_off_[l]);
-        AddColSums(n, out, 0, out, delta, grad.data() + bias_off_[l]);
-      }
-      if (r) {
-        AddDtX(n, in_d, out, rdelta, in, hv.data() + weight_off_[l]);
-        if (r_in_live) AddDtX(n, in_d, out, delta, r_in, hv.data() + weight_off_[l]);
-        AddColSums(n, out, 0, out, rdelta, hv.data() + bias_off_[l]);
-      }
+      AddDtX(n, in_d, out, rdelta, in, hv.data() + weight_off_[l]);
+      if (ws.RLive(l - 1)) AddDtX(n, in_d, out, delta, r_in, hv.data() + weight_off_[l]);
+      AddColSums(n, out, 0, out, rdelta, hv.data() + bias_off_[l]);
     }
     if (wanted_below) {
-      float* dx = l > 0 ? ws.dh[l - 1].data() : ws.dx.data();
       float* rdx = l > 0 ? ws.rdh[l - 1].data() : ws.rdx.data();
-      DW(n, in_d, out, delta, W(x, l), 0.0f, dx);
-      if (r) {
-        DW(n, in_d, out, rdelta, W(x, l), 0.0f, rdx);
-        if (v_blocks.Layer(l)) DW(n, in_d, out, delta, W(v, l), 1.0f, rdx);
-      }
-      if (l == 0) {  // φ's gradient: the input gradient on its columns
-        if (g) AddColSums(n, in_d, ds, k, dx, grad.data() + context_off_);
-        if (r) AddColSums(n, in_d, ds, k, rdx, hv.data() + context_off_);
-      }
+      DW(n, in_d, out, rdelta, W(x, l), 0.0f, rdx);
+      if (v_blocks.Layer(l)) DW(n, in_d, out, delta, W(v, l), 1.0f, rdx);
+      if (l == 0) AddColSums(n, in_d, ds, k, rdx, hv.data() + context_off_);  // φ's
     }
   }
 }
@@ -279,7 +335,7 @@ void MamlPolicy::LogProb(std::span<const float> x, nn::ConstMatrixView obs,
                          std::span<float> log_prob) const {
   Forward(x, obs, ws);
   nn::CheckShape("maml policy action", action, obs.rows, shape_.act_dim);
-  const float* mu = ws.h.back().data();
+  const float* mu = ws.point.h.back().data();
   const float* ls = x.data() + log_std_off_;
   const int da = shape_.act_dim;
   for (int64_t r = 0; r < obs.rows; ++r) {
@@ -295,47 +351,61 @@ void MamlPolicy::LogProb(std::span<const float> x, nn::ConstMatrixView obs,
 double MamlPolicy::PgGradient(std::span<const float> x, const PgBatch& b,
                               MamlPolicyWorkspace& ws, std::span<float> grad,
                               std::span<const float> wanted) const {
-  Forward(x, b.obs, ws);
-  nn::CheckShape("maml policy action", b.action, b.obs.rows, shape_.act_dim);
-  if (static_cast<int64_t>(grad.size()) != size() ||
-      static_cast<int64_t>(b.weight.size()) != b.obs.rows)
-    throw Error("maml policy: PgGradient's grad or weight has the wrong size");
-  const int64_t n = b.obs.rows;
-  const int da = shape_.act_dim;
-  const float* mu = ws.h.back().data();
-  const float* ls = x.data() + log_std_off_;
-  float* dmu = ws.dh.back().data();
-  std::vector<double> d_ls(da, 0.0);
-  double loss = 0.0;
-  for (int64_t r = 0; r < n; ++r) {
-    const double w = b.weight[r];
-    for (int j = 0; j < da; ++j) {
-      const double d = double(b.action.Row(r)[j]) - mu[r * da + j];
-      const double e2 = std::exp(-2.0 * ls[j]);
-      dmu[r * da + j] = static_cast<float>(-w * d * e2);
-      d_ls[j] -= w * (d * d * e2 - 1.0);
-      loss -= w * (-0.5 * d * d * e2 - ls[j] - kHalfLog2Pi);
-    }
-  }
+  if (static_cast<int64_t>(grad.size()) != size())
+    throw Error("maml policy: PgGradient's grad is not " + std::to_string(size()) + " floats");
+  ForwardInto(x, b.obs, true, ws.point);
+  std::vector<double> d_ls(shape_.act_dim);
+  const double loss = PgTop(x, b, ws.point, d_ls);
   std::fill(grad.begin(), grad.end(), 0.0f);
-  Backward(x, {}, {}, NonzeroBlocks(wanted), ws, grad, {});
-  for (int j = 0; j < da; ++j) grad[log_std_off_ + j] = static_cast<float>(d_ls[j]);
+  ws.point.dh_serves = NonzeroBlocks(wanted);
+  PlainBackward(x, ws.point, ws.point.dh, ws.point.dh_serves, ws, grad);
+  for (int j = 0; j < shape_.act_dim; ++j)
+    grad[log_std_off_ + j] = static_cast<float>(d_ls[j]);
   return loss;
+}
+
+void MamlPolicy::PreparePgPoint(std::span<const float> x, const PgBatch& b,
+                                MamlPolicyWorkspace& ws, MamlPolicyPoint& point) const {
+  ForwardInto(x, b.obs, true, point);
+  std::vector<double> d_ls(shape_.act_dim);
+  PgTop(x, b, point, d_ls);
+  point.dh_serves = NonzeroBlocks({});
+  PlainBackward(x, point, point.dh, point.dh_serves, ws, {});
+}
+
+void MamlPolicy::PrepareFisherPoint(std::span<const float> x, nn::ConstMatrixView obs,
+                                    MamlPolicyPoint& point) const {
+  ForwardInto(x, obs, false, point);
 }
 
 void MamlPolicy::PgHessianVector(std::span<const float> x, const PgBatch& b,
                                  std::span<const float> v, MamlPolicyWorkspace& ws,
                                  std::span<float> hv, std::span<const float> wanted) const {
-  if (static_cast<int64_t>(v.size()) != size() || static_cast<int64_t>(hv.size()) != size())
-    throw Error("maml policy: PgHessianVector's v or hv has the wrong size");
-  Forward(x, b.obs, ws);
+  CheckSizes(x, v, hv, "PgHessianVector");
+  ForwardInto(x, b.obs, true, ws.point);
+  std::vector<double> d_ls(shape_.act_dim);
+  PgTop(x, b, ws.point, d_ls);
+  ws.point.dh_serves = NonzeroBlocks(wanted);
+  PlainBackward(x, ws.point, ws.point.dh, ws.point.dh_serves, ws, {});
+  PgHessianVector(ws.point, x, b, v, ws, hv, wanted);
+}
+
+void MamlPolicy::PgHessianVector(const MamlPolicyPoint& point, std::span<const float> x,
+                                 const PgBatch& b, std::span<const float> v,
+                                 MamlPolicyWorkspace& ws, std::span<float> hv,
+                                 std::span<const float> wanted) const {
+  CheckSizes(x, v, hv, "PgHessianVector");
+  const SlabBlocks want = NonzeroBlocks(wanted);
+  if (point.dh.empty() || point.in.rows() != b.obs.rows || !point.dh_serves.Covers(want))
+    throw Error("maml policy: a Hessian-vector product at a point not prepared for it "
+                "(PreparePgPoint, on the same rows)");
   const SlabBlocks v_blocks = NonzeroBlocks(v);
-  ForwardR(x, v, v_blocks, ws);
+  ForwardR(point, x, v, v_blocks, ws);
   const int64_t n = b.obs.rows;
   const int da = shape_.act_dim;
-  const float *mu = ws.h.back().data(), *rmu = ws.rh.back().data();
+  const float *mu = point.h.back().data(), *rmu = ws.rh.back().data();
   const float *ls = x.data() + log_std_off_, *rls = v.data() + log_std_off_;
-  float *dmu = ws.dh.back().data(), *rdmu = ws.rdh.back().data();
+  float* rdmu = ws.rdh.back().data();
   std::vector<double> r_ls(da, 0.0);
   for (int64_t r = 0; r < n; ++r) {
     const double w = b.weight[r];
@@ -343,24 +413,29 @@ void MamlPolicy::PgHessianVector(std::span<const float> x, const PgBatch& b,
       const int64_t i = r * da + j;
       const double d = double(b.action.Row(r)[j]) - mu[i];
       const double e2 = std::exp(-2.0 * ls[j]);
-      dmu[i] = static_cast<float>(-w * d * e2);
       rdmu[i] = static_cast<float>(w * e2 * (rmu[i] + 2.0 * d * rls[j]));
       r_ls[j] += 2.0 * w * e2 * (d * rmu[i] + d * d * rls[j]);
     }
   }
   std::fill(hv.begin(), hv.end(), 0.0f);
-  Backward(x, v, v_blocks, NonzeroBlocks(wanted), ws, {}, hv);
+  BackwardR(point, x, v, v_blocks, want, ws, hv);
   for (int j = 0; j < da; ++j) hv[log_std_off_ + j] = static_cast<float>(r_ls[j]);
 }
 
 void MamlPolicy::FisherVector(std::span<const float> x, nn::ConstMatrixView obs,
                               std::span<const float> v, MamlPolicyWorkspace& ws,
                               std::span<float> fv) const {
-  if (static_cast<int64_t>(v.size()) != size() || static_cast<int64_t>(fv.size()) != size())
-    throw Error("maml policy: FisherVector's v or fv has the wrong size");
-  Forward(x, obs, ws);
-  ForwardR(x, v, NonzeroBlocks(v), ws);
-  const int64_t n = obs.rows;
+  CheckSizes(x, v, fv, "FisherVector");
+  ForwardInto(x, obs, true, ws.point);
+  FisherVector(ws.point, x, v, ws, fv);
+}
+
+void MamlPolicy::FisherVector(const MamlPolicyPoint& point, std::span<const float> x,
+                              std::span<const float> v, MamlPolicyWorkspace& ws,
+                              std::span<float> fv) const {
+  CheckSizes(x, v, fv, "FisherVector");
+  ForwardR(point, x, v, NonzeroBlocks(v), ws);
+  const int64_t n = point.in.rows();
   const int da = shape_.act_dim;
   const float *rmu = ws.rh.back().data(), *ls = x.data() + log_std_off_;
   float* dmu = ws.dh.back().data();
@@ -368,7 +443,7 @@ void MamlPolicy::FisherVector(std::span<const float> x, nn::ConstMatrixView obs,
     for (int j = 0; j < da; ++j)
       dmu[r * da + j] = static_cast<float>(std::exp(-2.0 * ls[j]) * rmu[r * da + j] / n);
   std::fill(fv.begin(), fv.end(), 0.0f);
-  Backward(x, {}, {}, NonzeroBlocks({}), ws, fv, {});
+  PlainBackward(x, point, ws.dh, NonzeroBlocks({}), ws, fv);
   for (int j = 0; j < da; ++j) fv[log_std_off_ + j] = 2.0f * v[log_std_off_ + j];
 }
 

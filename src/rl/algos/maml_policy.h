@@ -47,26 +47,41 @@ struct PgBatch {
   std::span<const float> weight;  // (n)
 };
 
-// Scratch of one thread; buffers are sized on the first call for a row count (no allocation
-// while the row count stays the same).
-struct MamlPolicyWorkspace {
-  nn::RowMatrix in, r_in;             // (n x in_dim) [s, φ] and its R-direction [0, v_φ]
-  std::vector<nn::RowMatrix> h, rh;   // (n x dims[l+1]) layer outputs and their R-op
-  std::vector<nn::RowMatrix> dh, rdh; // (n x dims[l+1]) dloss/dh and its R-op
-  nn::RowMatrix delta, rdelta;        // (n x widest) dloss/dz of the current layer and R-op
-  nn::RowMatrix dx, rdx;              // (n x widest) dloss/d(input) of the current layer
-  uint64_t rh_live = 0;               // bit l: rh[l] may be nonzero (else it is all zero)
-  bool r_in_live = false;             // r_in may be nonzero
-  // R of layer l's output (l = -1: of the input) may be nonzero
-  bool RLive(int l) const { return l < 0 ? r_in_live : (rh_live >> l) & 1u; }
-};
-
 // The blocks of the slab where a vector has a nonzero entry: each mean layer's weight and bias
 // together (bit l), and φ. The log-std is left out: its products are cheap and always done.
 struct SlabBlocks {
   uint64_t layers = 0;
   bool context = false;
   bool Layer(int l) const { return (layers >> l) & 1u; }
+  bool Covers(const SlabBlocks& o) const {
+    return (o.layers & ~layers) == 0 && (!o.context || context);
+  }
+};
+
+// What the products at one x on one set of rows share: the input [s, φ], the layers' outputs
+// and, for Hessian-vector products, the plain backward of the policy-gradient loss. Prepared
+// once, a point serves every product there: TRPO's conjugate-gradient iterations repeat them
+// per task at the same θ and θ'_k.
+struct MamlPolicyPoint {
+  nn::RowMatrix in;                  // (n x in_dim) [s, φ]
+  std::vector<nn::RowMatrix> h;      // (n x dims[l+1]) layer outputs; h.back() is the mean
+  std::vector<nn::RowMatrix> dh;     // dloss/dh of the policy-gradient loss (PG points)
+  SlabBlocks dh_serves;              // the blocks whose Hessian-vector products dh serves
+};
+
+// Scratch of one thread; buffers are sized on the first call for a row count (no allocation
+// while the row count stays the same).
+struct MamlPolicyWorkspace {
+  MamlPolicyPoint point;              // the point of the last call that prepared none
+  nn::RowMatrix r_in;                 // (n x in_dim) the input's R-direction [0, v_φ]
+  std::vector<nn::RowMatrix> rh, rdh; // (n x dims[l+1]) R of the layers' outputs and of dh
+  std::vector<nn::RowMatrix> dh;      // (n x dims[l+1]) dloss/dh along v (the Fisher product)
+  nn::RowMatrix delta, rdelta;        // (n x widest) dloss/dz of the current layer and R-op
+  nn::RowMatrix dx, rdx;              // (n x widest) dloss/d(input) of the first layer
+  uint64_t rh_live = 0;               // bit l: rh[l] may be nonzero (else it is all zero)
+  bool r_in_live = false;             // r_in may be nonzero
+  // R of layer l's output (l = -1: of the input) may be nonzero
+  bool RLive(int l) const { return l < 0 ? r_in_live : (rh_live >> l) & 1u; }
 };
 
 class MamlPolicy {
@@ -110,20 +125,45 @@ class MamlPolicy {
   void FisherVector(std::span<const float> x, nn::ConstMatrixView obs, std::span<const float> v,
                     MamlPolicyWorkspace& ws, std::span<float> fv) const;
 
+  // The same products at a prepared point (the same bits): x and the rows must be those the
+  // point was prepared with. A PG point serves Hessian-vector products of every block.
+  void PreparePgPoint(std::span<const float> x, const PgBatch& b, MamlPolicyWorkspace& ws,
+                      MamlPolicyPoint& point) const;
+  void PrepareFisherPoint(std::span<const float> x, nn::ConstMatrixView obs,
+                          MamlPolicyPoint& point) const;
+  void PgHessianVector(const MamlPolicyPoint& point, std::span<const float> x, const PgBatch& b,
+                       std::span<const float> v, MamlPolicyWorkspace& ws, std::span<float> hv,
+                       std::span<const float> wanted = {}) const;
+  void FisherVector(const MamlPolicyPoint& point, std::span<const float> x,
+                    std::span<const float> v, MamlPolicyWorkspace& ws,
+                    std::span<float> fv) const;
+
  private:
-  void Prepare(int64_t n, MamlPolicyWorkspace& ws) const;
-  void BuildInput(std::span<const float> x, nn::ConstMatrixView obs,
-                  MamlPolicyWorkspace& ws) const;
+  void FitPoint(int64_t n, bool with_dh, MamlPolicyPoint& p) const;
+  void FitScratch(int64_t n, MamlPolicyWorkspace& ws) const;
+  // The input and the layers' outputs at x into p.
+  void ForwardInto(std::span<const float> x, nn::ConstMatrixView obs, bool with_dh,
+                   MamlPolicyPoint& p) const;
+  // p.dh.back() = dloss/dmean of the policy-gradient loss; d_ls its log-std gradient; returns
+  // the loss.
+  double PgTop(std::span<const float> x, const PgBatch& b, MamlPolicyPoint& p,
+               std::span<double> d_ls) const;
   // Every block, or those where v is nonzero (v empty: every block).
   SlabBlocks NonzeroBlocks(std::span<const float> v) const;
-  // R-forward along v after Forward: rh[l] = J_l v; skips the products of v's zero blocks.
-  void ForwardR(std::span<const float> x, std::span<const float> v, const SlabBlocks& v_blocks,
-                MamlPolicyWorkspace& ws) const;
-  // Backward from dh.back() (and, with R, from rdh.back()) into grad (and hv), on the wanted
-  // blocks only; it stops below the lowest wanted layer.
-  void Backward(std::span<const float> x, std::span<const float> v, const SlabBlocks& v_blocks,
-                const SlabBlocks& wanted, MamlPolicyWorkspace& ws, std::span<float> grad,
-                std::span<float> hv) const;
+  // The plain backward from dh.back(): dh's lower layers, and grad (if non-empty) on the wanted
+  // blocks; it stops below the lowest wanted block.
+  void PlainBackward(std::span<const float> x, const MamlPolicyPoint& p,
+                     std::vector<nn::RowMatrix>& dh, const SlabBlocks& wanted,
+                     MamlPolicyWorkspace& ws, std::span<float> grad) const;
+  // R-forward along v at p: rh[l] = J_l v; skips the products of v's zero blocks.
+  void ForwardR(const MamlPolicyPoint& p, std::span<const float> x, std::span<const float> v,
+                const SlabBlocks& v_blocks, MamlPolicyWorkspace& ws) const;
+  // The R-op of the plain backward at a PG point, from rdh.back(), into hv's wanted blocks.
+  void BackwardR(const MamlPolicyPoint& p, std::span<const float> x, std::span<const float> v,
+                 const SlabBlocks& v_blocks, const SlabBlocks& wanted, MamlPolicyWorkspace& ws,
+                 std::span<float> hv) const;
+  void CheckSizes(std::span<const float> x, std::span<const float> v, std::span<const float> out,
+                  const char* what) const;
   const float* W(std::span<const float> x, int l) const { return x.data() + weight_off_[l]; }
   const float* B(std::span<const float> x, int l) const { return x.data() + bias_off_[l]; }
 
