@@ -294,7 +294,7 @@ def fig4_section(datas, figures_dir, seeds):
 def fig6_section(datas, results, figures_dir):
     out = ["| experiment | seeds | APB-BC (mean, 95% CI) | full model | APB-BC − full, 95% "
            "bootstrap CI | | final training MSE (APB-BC; full) |", "|---|---|---|---|---|---|---|"]
-    groups = []
+    groups, claims = [], []
     for d in datas:
         apb, full = (results_io.bc(results, d.exp.name, m) for m in ("apb", "full"))
         if apb is None or full is None:
@@ -307,10 +307,23 @@ def fig6_section(datas, results, figures_dir):
                    f"{num(np.min(apb[1]), 3)}–{num(np.max(apb[1]), 3)}; "
                    f"{num(np.min(full[1]), 3)}–{num(np.max(full[1]), 3)} |")
         groups.append((d.exp.name, [("APB-BC", ma, ca), ("full model", mf, cf)]))
+        claims.append(bc_claim(title(d.exp), lo, hi, min(len(apb[0]), len(full[0]))))
     if not groups:
         return ["No behaviour-cloning unit is finished yet."]
     plots.bc_bars(groups, os.path.join(figures_dir, FIG["fig6"]))
-    return out + ["", f"![Figure 6: behaviour cloning](figures/{FIG['fig6']})"]
+    return out + [""] + claims + ["", f"![Figure 6: behaviour cloning](figures/{FIG['fig6']})"]
+
+
+def bc_claim(exp_title, lo, hi, seeds):
+    """The paper's BC claim (apb.md §11, claim 3) judged in words from the difference interval."""
+    if lo > 0:
+        word = "**reproduced**: APB-BC is ahead, resolved"
+    elif hi < 0:
+        word = "**refuted**: the full model is ahead, resolved"
+    else:
+        word = "**unresolved**: the interval contains 0"
+    return (f"- {exp_title}: the paper's claim (APB-BC generalises beyond the demonstrations' "
+            f"horizon better than a full model), {seeds} seeds each: {word}.")
 
 
 def fig7_section(datas, figures_dir):
