@@ -192,8 +192,10 @@ SlabBlocks MamlPolicy::NonzeroBlocks(std::span<const float> v) const {
   return b;
 }
 
-double MamlPolicy::PgTop(std::span<const float> x, const PgBatch& b, MamlPolicyPoint& p,
-                         std::span<double> d_ls) const {
+double MamlPolicy::PgPass(std::span<const float> x, const PgBatch& b, const SlabBlocks& serves,
+                          MamlPolicyWorkspace& ws, MamlPolicyPoint& p,
+                          std::span<float> grad) const {
+  ForwardInto(x, b.obs, true, p);
   nn::CheckShape("maml policy action", b.action, b.obs.rows, shape_.act_dim);
   if (static_cast<int64_t>(b.weight.size()) != b.obs.rows)
     throw Error("maml policy: a policy-gradient batch's weights are not one per row");
@@ -202,7 +204,7 @@ double MamlPolicy::PgTop(std::span<const float> x, const PgBatch& b, MamlPolicyP
   const float* mu = p.h.back().data();
   const float* ls = x.data() + log_std_off_;
   float* dmu = p.dh.back().data();
-  std::fill(d_ls.begin(), d_ls.end(), 0.0);
+  std::vector<double> d_ls(da, 0.0);
   double loss = 0.0;
   for (int64_t r = 0; r < n; ++r) {
     const double w = b.weight[r];
@@ -214,6 +216,11 @@ double MamlPolicy::PgTop(std::span<const float> x, const PgBatch& b, MamlPolicyP
       loss -= w * (-0.5 * d * d * e2 - ls[j] - kHalfLog2Pi);
     }
   }
+  std::fill(grad.begin(), grad.end(), 0.0f);
+  p.dh_serves = serves;
+  PlainBackward(x, p, p.dh, serves, ws, grad);
+  if (!grad.empty())
+    for (int j = 0; j < da; ++j) grad[log_std_off_ + j] = static_cast<float>(d_ls[j]);
   return loss;
 }
 
@@ -353,24 +360,12 @@ double MamlPolicy::PgGradient(std::span<const float> x, const PgBatch& b,
                               std::span<const float> wanted) const {
   if (static_cast<int64_t>(grad.size()) != size())
     throw Error("maml policy: PgGradient's grad is not " + std::to_string(size()) + " floats");
-  ForwardInto(x, b.obs, true, ws.point);
-  std::vector<double> d_ls(shape_.act_dim);
-  const double loss = PgTop(x, b, ws.point, d_ls);
-  std::fill(grad.begin(), grad.end(), 0.0f);
-  ws.point.dh_serves = NonzeroBlocks(wanted);
-  PlainBackward(x, ws.point, ws.point.dh, ws.point.dh_serves, ws, grad);
-  for (int j = 0; j < shape_.act_dim; ++j)
-    grad[log_std_off_ + j] = static_cast<float>(d_ls[j]);
-  return loss;
+  return PgPass(x, b, NonzeroBlocks(wanted), ws, ws.point, grad);
 }
 
 void MamlPolicy::PreparePgPoint(std::span<const float> x, const PgBatch& b,
                                 MamlPolicyWorkspace& ws, MamlPolicyPoint& point) const {
-  ForwardInto(x, b.obs, true, point);
-  std::vector<double> d_ls(shape_.act_dim);
-  PgTop(x, b, point, d_ls);
-  point.dh_serves = NonzeroBlocks({});
-  PlainBackward(x, point, point.dh, point.dh_serves, ws, {});
+  PgPass(x, b, NonzeroBlocks({}), ws, point, {});
 }
 
 void MamlPolicy::PrepareFisherPoint(std::span<const float> x, nn::ConstMatrixView obs,
@@ -381,12 +376,7 @@ void MamlPolicy::PrepareFisherPoint(std::span<const float> x, nn::ConstMatrixVie
 void MamlPolicy::PgHessianVector(std::span<const float> x, const PgBatch& b,
                                  std::span<const float> v, MamlPolicyWorkspace& ws,
                                  std::span<float> hv, std::span<const float> wanted) const {
-  CheckSizes(x, v, hv, "PgHessianVector");
-  ForwardInto(x, b.obs, true, ws.point);
-  std::vector<double> d_ls(shape_.act_dim);
-  PgTop(x, b, ws.point, d_ls);
-  ws.point.dh_serves = NonzeroBlocks(wanted);
-  PlainBackward(x, ws.point, ws.point.dh, ws.point.dh_serves, ws, {});
+  PgPass(x, b, NonzeroBlocks(wanted), ws, ws.point, {});
   PgHessianVector(ws.point, x, b, v, ws, hv, wanted);
 }
 
@@ -425,7 +415,6 @@ void MamlPolicy::PgHessianVector(const MamlPolicyPoint& point, std::span<const f
 void MamlPolicy::FisherVector(std::span<const float> x, nn::ConstMatrixView obs,
                               std::span<const float> v, MamlPolicyWorkspace& ws,
                               std::span<float> fv) const {
-  CheckSizes(x, v, fv, "FisherVector");
   ForwardInto(x, obs, true, ws.point);
   FisherVector(ws.point, x, v, ws, fv);
 }

@@ -144,10 +144,11 @@ class MamlPolicy {
   // The input and the layers' outputs at x into p.
   void ForwardInto(std::span<const float> x, nn::ConstMatrixView obs, bool with_dh,
                    MamlPolicyPoint& p) const;
-  // p.dh.back() = dloss/dmean of the policy-gradient loss; d_ls its log-std gradient; returns
-  // the loss.
-  double PgTop(std::span<const float> x, const PgBatch& b, MamlPolicyPoint& p,
-               std::span<double> d_ls) const;
+  // The policy-gradient loss's forward and plain backward at x into p, for the products of
+  // `serves`' blocks; grad (if non-empty, overwritten): the gradient on them and the log-std.
+  // Returns the loss.
+  double PgPass(std::span<const float> x, const PgBatch& b, const SlabBlocks& serves,
+                MamlPolicyWorkspace& ws, MamlPolicyPoint& p, std::span<float> grad) const;
   // Every block, or those where v is nonzero (v empty: every block).
   SlabBlocks NonzeroBlocks(std::span<const float> v) const;
   // The plain backward from dh.back(): dh's lower layers, and grad (if non-empty) on the wanted
