@@ -39,12 +39,18 @@ inline void PackTransposed(const float* src, int64_t ld, int64_t w, int64_t kk, 
 }
 
 // dst (rows x width) = src (rows x cols, leading dimension ld) padded with zero columns;
-// width is a multiple of V::kLanes.
+// width is a multiple of V::kLanes. Masked loads only for the ragged vector: AVX2's
+// vmaskmovps is slow on AMD's cores (on a Zen 1-class EPYC these copies took half the packing
+// time of a TD3 update with every lane set).
 template <class V>
 void CopyPadded(const float* src, int64_t ld, int64_t rows, int cols, int width, float* dst) {
-  for (int64_t q = 0; q < rows; ++q)
-    for (int v = 0; v < width; v += V::kLanes)
+  const int full = std::min(cols, width) / V::kLanes * V::kLanes;
+  for (int64_t q = 0; q < rows; ++q) {
+    int v = 0;
+    for (; v < full; v += V::kLanes) V::Store(dst + q * width + v, V::Load(src + q * ld + v));
+    for (; v < width; v += V::kLanes)
       V::Store(dst + q * width + v, V::LoadMasked(src + q * ld + v, V::MakeMask(cols - v)));
+  }
 }
 
 // op(A)[i0:i0+rows, k0:k0+kk] as (kk x width): rows <= width values per k, contiguous; width
@@ -54,10 +60,17 @@ inline void PackA(const Problem& p, int64_t i0, int rows, int64_t k0, int64_t kk
   for (int g = 0; g < width; g += 8) {  // groups of 8 rows
     const int n = std::min(8, std::max(0, rows - g));
     if (p.trans_a == Trans::kYes) {  // already contiguous per k, at stride lda
-      const __m256i mask = Lanes8::MakeMask(n);
-      for (int64_t q = 0; q < kk; ++q)
-        _mm256_storeu_ps(out + q * width + g,
-                         _mm256_maskload_ps(p.a + (k0 + q) * p.lda + i0 + g, mask));
+      const float* a = p.a + k0 * p.lda + i0 + g;
+      // No mask where 8 values are in op(A) (see CopyPadded): the kernel broadcasts only the
+      // block's first `rows` values per k, so what the other lanes hold is never read.
+      if (i0 + g + 8 <= p.m) {
+        for (int64_t q = 0; q < kk; ++q)
+          _mm256_storeu_ps(out + q * width + g, _mm256_loadu_ps(a + q * p.lda));
+      } else {
+        const __m256i mask = Lanes8::MakeMask(n);
+        for (int64_t q = 0; q < kk; ++q)
+          _mm256_storeu_ps(out + q * width + g, _mm256_maskload_ps(a + q * p.lda, mask));
+      }
       continue;
     }
     const float* a = p.a + (i0 + g) * p.lda + k0;
