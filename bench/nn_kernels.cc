@@ -5,7 +5,6 @@
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
-#include "common/cpu_info.h"
 #include "nn/affine.h"
 #include "nn/gemm.h"
 #include "nn/mlp.h"
@@ -101,13 +100,4 @@ BENCHMARK(BM_TwinCritics30)->ArgsProduct({{256}, {1, 2}})->Unit(benchmark::kMill
 }  // namespace
 }  // namespace apb::nn
 
-// The output's context names the kernel family and the CPU (results depend on both).
-int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::AddCustomContext("gemm", apb::nn::GemmKernelName());
-  benchmark::AddCustomContext("cpu", apb::CpuModel());
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+// main: bench/bench_main.cc

@@ -54,4 +54,4 @@ BENCHMARK(BM_PearlUpdate)->ArgsProduct({{1, 2}})->ArgNames({"threads"})->UseReal
 }  // namespace
 }  // namespace apb::rl
 
-BENCHMARK_MAIN();
+// main: bench/bench_main.cc

@@ -68,4 +68,4 @@ BENCHMARK(BM_SacMulti30)
 }  // namespace
 }  // namespace apb::rl
 
-BENCHMARK_MAIN();
+// main: bench/bench_main.cc

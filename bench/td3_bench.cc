@@ -58,4 +58,4 @@ BENCHMARK(BM_Td3Multi30)->ArgsProduct({{256}, {1, 2}})->ArgNames({"batch", "thre
 }  // namespace
 }  // namespace apb::rl
 
-BENCHMARK_MAIN();
+// main: bench/bench_main.cc
