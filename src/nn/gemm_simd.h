@@ -36,14 +36,37 @@ inline float UpdateScalar(float acc, const float* dst, const Update& u) {
   return std::fma(u.alpha, acc, old);
 }
 
-// The same formula on a vector; `load` reads C's old values (only when needed).
+// Which of the three cases applies, so that a kernel can choose once per block.
+enum class UpdateKind { kOverwrite, kScaleOld, kAddOld };
+
+inline UpdateKind KindOf(const Update& u) {
+  if (u.first && u.beta == 0.0f) return UpdateKind::kOverwrite;
+  return u.first && u.beta != 1.0f ? UpdateKind::kScaleOld : UpdateKind::kAddOld;
+}
+
+// The same formula on a vector, its case known; `load` reads C's old values (only if needed).
+template <class V, UpdateKind kKind, class LoadFn>
+typename V::Reg UpdateVectorAs(typename V::Reg acc, LoadFn&& load, const Update& u) {
+  const auto va = V::Set1(u.alpha);
+  if constexpr (kKind == UpdateKind::kOverwrite) {
+    return V::Mul(va, acc);
+  } else {
+    auto old = load();
+    if constexpr (kKind == UpdateKind::kScaleOld) old = V::Mul(V::Set1(u.beta), old);
+    return V::Fma(va, acc, old);
+  }
+}
+
 template <class V, class LoadFn>
 typename V::Reg UpdateVector(typename V::Reg acc, LoadFn&& load, const Update& u) {
-  const auto va = V::Set1(u.alpha);
-  if (u.first && u.beta == 0.0f) return V::Mul(va, acc);
-  auto old = load();
-  if (u.first && u.beta != 1.0f) old = V::Mul(V::Set1(u.beta), old);
-  return V::Fma(va, acc, old);
+  switch (KindOf(u)) {
+    case UpdateKind::kOverwrite:
+      return UpdateVectorAs<V, UpdateKind::kOverwrite>(acc, load, u);
+    case UpdateKind::kScaleOld:
+      return UpdateVectorAs<V, UpdateKind::kScaleOld>(acc, load, u);
+    default:
+      return UpdateVectorAs<V, UpdateKind::kAddOld>(acc, load, u);
+  }
 }
 
 // AVX2 8-lane traits, used by both instruction sets for transposed stores.
@@ -112,38 +135,55 @@ struct ChainBlock {
   Update update;
 };
 
+// A register block's sums into the rows of C, the update's case fixed (StoreChainBlock).
+template <class V, int kRows, int kVecs, UpdateKind kKind>
+[[gnu::always_inline]] inline void StoreRows(const typename V::Reg (&acc)[kRows][kVecs],
+                                             float* c, int cols, int64_t ldc, const Update& u) {
+  constexpr int L = V::kLanes;
+#pragma GCC unroll 16
+  for (int r = 0; r < kRows; ++r)
+#pragma GCC unroll 16
+    for (int v = 0; v < kVecs; ++v) {
+      float* dst = c + r * ldc + v * L;
+      if (cols >= (v + 1) * L) {
+        V::Store(dst, UpdateVectorAs<V, kKind>(
+                          acc[r][v], [&] { return V::Load(dst); }, u));
+      } else if (cols > v * L) {
+        const auto m = V::MakeMask(cols - v * L);
+        V::StoreMasked(dst, m,
+                       UpdateVectorAs<V, kKind>(
+                           acc[r][v], [&] { return V::LoadMasked(dst, m); }, u));
+      }
+    }
+}
+
 // Writes a register block's sums to C (ChainKernel). Inlined, with constant loop bounds, so
 // that acc stays in registers: passed by address, or indexed at run time, GCC would keep it on
-// the stack and store it in every step of the k loop.
+// the stack and store it in every step of the k loop. ldc and u are the caller's locals: read
+// through the block, GCC would load them again after every store to C, which might alias them.
 template <class V, int kRows, int kVecs, bool kTransposedC>
 [[gnu::always_inline]] inline void StoreChainBlock(const typename V::Reg (&acc)[kRows][kVecs],
-                                                   float* c, int cols, const ChainBlock& x) {
+                                                   float* c, int cols, int64_t ldc,
+                                                   const Update& u) {
   static_assert(!kTransposedC || kRows <= 8, "a transposed store writes <= 8 values per row");
   constexpr int L = V::kLanes;
   // a single row of C^T with unit stride is a row of C too
-  if (!kTransposedC || (kRows == 1 && x.ldc == 1)) {
-#pragma GCC unroll 16
-    for (int r = 0; r < kRows; ++r)
-#pragma GCC unroll 16
-      for (int v = 0; v < kVecs; ++v) {
-        float* dst = c + r * x.ldc + v * L;
-        if (cols >= (v + 1) * L) {
-          V::Store(dst, UpdateVector<V>(
-                            acc[r][v], [&] { return V::Load(dst); }, x.update));
-        } else if (cols > v * L) {
-          const auto m = V::MakeMask(cols - v * L);
-          V::StoreMasked(dst, m,
-                         UpdateVector<V>(
-                             acc[r][v], [&] { return V::LoadMasked(dst, m); }, x.update));
-        }
-      }
+  if (!kTransposedC || (kRows == 1 && ldc == 1)) {
+    switch (KindOf(u)) {  // once per block, not per vector
+      case UpdateKind::kOverwrite:
+        return StoreRows<V, kRows, kVecs, UpdateKind::kOverwrite>(acc, c, cols, ldc, u);
+      case UpdateKind::kScaleOld:
+        return StoreRows<V, kRows, kVecs, UpdateKind::kScaleOld>(acc, c, cols, ldc, u);
+      default:
+        return StoreRows<V, kRows, kVecs, UpdateKind::kAddOld>(acc, c, cols, ldc, u);
+    }
   } else if constexpr (kRows == 1) {  // a strided column of C
     alignas(64) float out[kVecs * L];
 #pragma GCC unroll 16
     for (int v = 0; v < kVecs; ++v) V::Store(out + v * L, acc[0][v]);
     for (int q = 0; q < cols; ++q) {
-      float* dst = c + q * x.ldc;
-      *dst = UpdateScalar(out[q], dst, x.update);
+      float* dst = c + q * ldc;
+      *dst = UpdateScalar(out[q], dst, u);
     }
   } else if constexpr (kRows <= 8) {
 #pragma GCC unroll 16
@@ -155,7 +195,7 @@ template <class V, int kRows, int kVecs, bool kTransposedC>
         t[r] = r < kRows ? V::Part8(acc[r][8 * g / L], (8 * g % L) / 8) : _mm256_setzero_ps();
       Transpose8x8(t);
       for (int q = 0; q < 8 && 8 * g + q < cols; ++q)
-        Update8(c + (8 * g + q) * x.ldc, t[q], kRows, x.update);
+        Update8(c + (8 * g + q) * ldc, t[q], kRows, u);
     }
   }
 }
@@ -165,17 +205,20 @@ template <class V, int kRows, int kVecs, bool kAByP, bool kTransposedC>
   // Not inlined: inside the tile loops GCC runs out of registers and spills operands.
   using Reg = typename V::Reg;
   constexpr int L = V::kLanes;
-  // x's fields in locals: GCC cannot tell that stores to acc leave them unchanged
-  const int64_t k = x.k, ldb = x.ldb, a_step = x.a_step;
+  // x's fields in locals: GCC cannot tell that stores to acc or to C leave them unchanged
+  const int64_t k = x.k, ldb = x.ldb, a_step = x.a_step, ldc = x.ldc;
+  const int64_t b_step = x.b_step, c_step = x.c_step;
+  const int strips = x.strips, last_cols = x.cols;
+  const Update update = x.update;
   const float* a_row[kRows];  // kAByP: only a_row[0]
   for (int r = 0; r < kRows; ++r) a_row[r] = x.a + (kAByP ? r : r * a_step);
   const float* b0 = x.b;
   float* c = x.c;
-  for (int s = 0; s < x.strips; ++s, b0 += x.b_step, c += x.c_step) {
+  for (int s = 0; s < strips; ++s, b0 += b_step, c += c_step) {
     if (!kTransposedC && k >= 32) {  // C's lines arrive while the loop runs
       for (int r = 0; r < kRows; ++r)
         for (int v = 0; v < kVecs * L; v += 16)
-          _mm_prefetch(reinterpret_cast<const char*>(c + r * x.ldc + v), _MM_HINT_T0);
+          _mm_prefetch(reinterpret_cast<const char*>(c + r * ldc + v), _MM_HINT_T0);
     }
     Reg acc[kRows][kVecs];
     for (auto& row : acc)
@@ -189,8 +232,8 @@ template <class V, int kRows, int kVecs, bool kAByP, bool kTransposedC>
         for (int v = 0; v < kVecs; ++v) acc[r][v] = V::Fma(a, b[v], acc[r][v]);
       }
     }
-    StoreChainBlock<V, kRows, kVecs, kTransposedC>(acc, c, s + 1 < x.strips ? kVecs * L : x.cols,
-                                                   x);
+    StoreChainBlock<V, kRows, kVecs, kTransposedC>(acc, c, s + 1 < strips ? kVecs * L : last_cols,
+                                                   ldc, update);
   }
 }
 
