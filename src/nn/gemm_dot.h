@@ -106,14 +106,19 @@ template <class V, int kRows, int kCols>
     }
     step(a_tail, b_tail, 0);
   }
-  // constant bounds: acc stays in registers (gemm_simd.h)
+  // constant bounds: acc stays in registers; x's fields in locals, as stores to C could
+  // change them for all GCC knows (gemm_simd.h)
+  const int rows = x.rows, cols = x.cols;
+  const int64_t ldc = x.ldc;
+  const Update update = x.update;
+  float* c = x.c;
 #pragma GCC unroll 16
   for (int r = 0; r < kRows; ++r)
 #pragma GCC unroll 16
     for (int s = 0; s < kCols; ++s) {
-      if (r >= x.rows || s >= x.cols) continue;
-      float* dst = x.c + r * x.ldc + s;
-      *dst = UpdateScalar(Sum16(acc[r][s]), dst, x.update);
+      if (r >= rows || s >= cols) continue;
+      float* dst = c + r * ldc + s;
+      *dst = UpdateScalar(Sum16(acc[r][s]), dst, update);
     }
 }
 
