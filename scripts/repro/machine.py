@@ -13,12 +13,26 @@ class ReproError(Exception):
     """Bad input or state; the message names the file, unit or argument."""
 
 
-def cpu_model():
-    with open("/proc/cpuinfo") as f:
+def cpu_model(cpuinfo="/proc/cpuinfo"):
+    """"<model name> (family F, model M)" of the first processor, as `apb --version` names it
+    (src/common/cpu_info.h): the model name alone ("AMD EPYC") is the same for CPUs that differ
+    twofold in speed, so rates and records need the family and model too."""
+    fields = {}
+    with open(cpuinfo) as f:
         for line in f:
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    return "unknown"
+            if not line.strip():
+                if fields:
+                    break  # the first processor only
+                continue
+            key, colon, value = line.partition(":")
+            if colon and key.strip() in ("model name", "cpu family", "model") and value.strip():
+                fields[key.strip()] = value.strip()
+    ids = ", ".join(f"{label} {fields[key]}" for key, label in
+                    (("cpu family", "family"), ("model", "model")) if key in fields)
+    name = fields.get("model name", "")
+    if not ids:
+        return name or "unknown"
+    return f"{name} ({ids})" if name else ids
 
 
 def gemm_kernel():

@@ -15,8 +15,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
                                 "scripts"))
-from repro import (backbones, commands, grid, grid_state, meta_dt, rates, report,  # noqa: E402
-                   results_io, runner, stats, store)
+from repro import (backbones, commands, grid, grid_state, machine, meta_dt, rates,  # noqa: E402
+                   report, results_io, runner, stats, store)
 
 
 def finished_unit(folder, record=None):
@@ -441,6 +441,28 @@ class ProvenanceTest(unittest.TestCase):
             with h5py.File(path, "w"):
                 pass
             self.assertIn("has no provenance", backbones.check(path, exp, settings))
+
+
+class CpuModelTest(unittest.TestCase):
+    """The machine's name in records and calibration keys: /proc/cpuinfo's model name with the
+    family and model, as src/common/cpu_info.h writes it."""
+
+    def name(self, text):
+        with tempfile.NamedTemporaryFile("w", suffix=".cpuinfo") as f:
+            f.write(text)
+            f.flush()
+            return machine.cpu_model(f.name)
+
+    def test_the_first_processor_with_family_and_model(self):
+        two = ("processor\t: 0\ncpu family\t: 23\nmodel\t\t: 1\nmodel name\t: AMD EPYC\n\n"
+               "processor\t: 1\ncpu family\t: 26\nmodel\t\t: 2\nmodel name\t: Other\n")
+        self.assertEqual(self.name(two), "AMD EPYC (family 23, model 1)")
+
+    def test_the_parts_that_are_there(self):
+        self.assertEqual(self.name("model name\t: AMD EPYC\n"), "AMD EPYC")
+        self.assertEqual(self.name("cpu family\t: 6\nmodel\t: 85\n"), "family 6, model 85")
+        self.assertEqual(self.name("flags\t: fpu\n"), "unknown")
+        self.assertEqual(self.name("model name\t:\nmodel\t: 7\n"), "model 7")
 
 
 class StatsTest(unittest.TestCase):
