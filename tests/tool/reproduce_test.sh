@@ -22,6 +22,12 @@ state_of() {  # state_of UNIT: its state column in `status --units`
   "${repro[@]}" status --units | awk -v u="$1" '$1 == u { print $2 }'
 }
 
+# 0. the grid names the CPU as apb does (unit records, calibration keys)
+grid_cpu=$(PYTHONPATH="$root/scripts" /usr/bin/python3 -c \
+  'from repro.machine import cpu_model; print(cpu_model())')
+apb_cpu=$("$apb" --version | sed -n 's/^cpu: //p')
+[[ "$grid_cpu" == "$apb_cpu" ]] || fail "the grid names the CPU '$grid_cpu', apb '$apb_cpu'"
+
 # 1. the backbone: meta-training unit, provenance attributes, adapt reads it unchanged
 "${repro[@]}" run --minutes 5 --only meta-train > "$work/run1.log"
 backbone="$work/backbones/test-cheetah-vel.h5"
