@@ -29,19 +29,23 @@ struct Update {
   bool first;  // the first k panel: beta applies
 };
 
-inline float UpdateScalar(float acc, const float* dst, const Update& u) {
-  if (u.first && u.beta == 0.0f) return u.alpha * acc;
-  float old = *dst;
-  if (u.first && u.beta != 1.0f) old = u.beta * old;
-  return std::fma(u.alpha, acc, old);
-}
-
 // Which of the three cases applies, so that a kernel can choose once per block.
 enum class UpdateKind { kOverwrite, kScaleOld, kAddOld };
 
 inline UpdateKind KindOf(const Update& u) {
   if (u.first && u.beta == 0.0f) return UpdateKind::kOverwrite;
   return u.first && u.beta != 1.0f ? UpdateKind::kScaleOld : UpdateKind::kAddOld;
+}
+
+inline float UpdateScalar(float acc, const float* dst, const Update& u) {
+  switch (KindOf(u)) {
+    case UpdateKind::kOverwrite:
+      return u.alpha * acc;
+    case UpdateKind::kScaleOld:
+      return std::fma(u.alpha, acc, u.beta * *dst);
+    default:
+      return std::fma(u.alpha, acc, *dst);
+  }
 }
 
 // The same formula on a vector, its case known; `load` reads C's old values (only if needed).
