@@ -7,6 +7,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import FixedLocator  # noqa: E402
 import numpy as np  # noqa: E402
 
 COLORS = {"apb": "tab:blue", "scratch": "tab:orange", "random": "tab:green"}
@@ -31,6 +32,10 @@ def _save(fig, path):
     plt.close(fig)
 
 
+def _seeds(n):
+    return f"{n} seed" if n == 1 else f"{n} seeds"
+
+
 def _band(ax, steps, returns, color, label, fmt="-", alpha=0.15, **line):
     """The mean over seeds (returns: points x seeds) as a line, ± one std as a band."""
     m, s = returns.mean(axis=1), returns.std(axis=1)
@@ -51,7 +56,7 @@ def curves(panels, path, xlabel="environment steps on the OOD task"):
     fig, axes = _panels(len(panels))
     for ax, (title, lines) in zip(axes, panels):
         for label, method, protocol, c in lines:
-            _band(ax, c.steps, c.returns, COLORS.get(method), f"{label} ({c.seeds} seeds)",
+            _band(ax, c.steps, c.returns, COLORS.get(method), f"{label} ({_seeds(c.seeds)})",
                   STYLES.get(protocol, "-"))
         _decorate(ax, title, xlabel, "evaluation return")
     _save(fig, path)
@@ -66,11 +71,13 @@ def baselines(panels, path):
     for ax, (title, apb, lines) in zip(axes, panels):
         if apb is not None:
             label, c = apb
-            _band(ax, c.steps, c.returns, COLORS["apb"], f"{label} ({c.seeds} seeds)", lw=2)
+            _band(ax, c.steps, c.returns, COLORS["apb"], f"{label} ({_seeds(c.seeds)})", lw=2)
         for label, b in lines:
             _band(ax, b.steps, b.returns, BASELINE_COLORS.get(label, "tab:gray"),
-                  f"{label} ({b.returns.shape[1]} seeds)", "o-", ms=3)
+                  f"{label} ({_seeds(b.returns.shape[1])})", "o-", ms=3)
         ax.set_xscale("symlog", linthresh=1000)
+        # decades from 10^3 only: 10^2 would sit in the linear part, on top of 0
+        ax.xaxis.set_major_locator(FixedLocator([0] + [10.0 ** e for e in range(3, 9)]))
         _decorate(ax, title, "environment steps on the OOD task (symlog)", "return")
     _save(fig, path)
 
