@@ -75,7 +75,7 @@ OnPolicyLoop::OnPolicyLoop(const OnPolicyConfig& config, std::unique_ptr<OnPolic
 OnPolicyLoop::~OnPolicyLoop() = default;
 
 void OnPolicyLoop::MakeTestEvaluator(const sim::SimOptions& options) {
-  const std::string& family = config_.test_family.empty() ? config_.family : config_.test_family;
+  const std::string& family = config_.TestFamily();
   if (!learner_->one_policy_for_all_tasks())
     throw Error("on-policy run: test_params: this learner has networks per task, so it can be "
                 "evaluated on its training tasks only");
@@ -188,7 +188,7 @@ void OnPolicyLoop::WriteFinalFiles(const std::string& dir) const {
                          eval_returns_, "on-policy run");
   }
   if (!test_evaluator_) return;
-  const std::string& family = config_.test_family.empty() ? config_.family : config_.test_family;
+  const std::string& family = config_.TestFamily();
   WriteTestEpisodesCsv(dir + "/adaptation.csv", curve_, config_.test_params,
                        test_evaluator_->protocol().episodes, sim::GetFamily(family).Horizon(),
                        test_returns_, "on-policy run");

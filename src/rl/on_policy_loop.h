@@ -45,6 +45,8 @@ struct OnPolicyConfig {
   uint64_t seed = 0;
   int num_threads = 0;
 
+  // The family of the test tasks: test_family, or the training family when it is empty.
+  const std::string& TestFamily() const { return test_family.empty() ? family : test_family; }
   void Validate() const;
 };
 

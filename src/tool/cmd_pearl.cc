@@ -72,9 +72,7 @@ rl::PearlRunConfig Resolve(PearlFlags& f, CLI::App* cmd) {
     config.loop.params = sim::GetFamily(config.loop.family).SampleTrainParams(tasks, rng);
   }
   if (config.loop.test_params.empty()) {
-    const std::string& test = config.loop.test_family.empty() ? config.loop.family
-                                                              : config.loop.test_family;
-    config.loop.test_params = sim::GetFamily(test).OodParams();
+    config.loop.test_params = sim::GetFamily(config.loop.TestFamily()).OodParams();
   }
   ValidateFields(config, "apb pearl");
   return config;
@@ -90,8 +88,7 @@ void TestOnly(const PearlFlags& f, const rl::PearlRunConfig& config) {
   out.BeginUntrained(f.run.overwrite, "adaptation.csv");
   std::printf("# no meta-training: the test of %s\n", f.policy.c_str());
   const rl::PearlTestResult test = rl::TestPearlPolicy(config, f.policy);
-  const std::string family =
-      config.loop.test_family.empty() ? config.loop.family : config.loop.test_family;
+  const std::string& family = config.loop.TestFamily();
   const std::vector<double>& params = config.loop.test_params;  // resolved: never empty
   rl::WriteTestEpisodesCsv(out.dir() + "/adaptation.csv", {test.last}, params,
                            config.loop.eval_episodes, sim::GetFamily(family).Horizon(),

@@ -48,7 +48,7 @@ void PrintLastTest(const rl::OnPolicyLoop& loop) {
   const size_t tasks = c.test_params.size(), episodes = r.size() / tasks;
   std::printf("test at step %lld on %s, mean over %zu task(s), episodes 1-%zu:",
               static_cast<long long>(loop.step()),
-              (c.test_family.empty() ? c.family : c.test_family).c_str(), tasks, episodes);
+              c.TestFamily().c_str(), tasks, episodes);
   for (size_t e = 0; e < episodes; ++e) {
     double sum = 0.0;
     for (size_t t = 0; t < tasks; ++t) sum += r[t * episodes + e];
@@ -88,9 +88,7 @@ void Run(const VaribadFlags& f, CLI::App* cmd) {
     config.loop.params = sim::GetFamily(config.loop.family).SampleTrainParams(f.tasks, rng);
   }
   if (config.loop.test_params.empty()) {
-    const std::string& test = config.loop.test_family.empty() ? config.loop.family
-                                                              : config.loop.test_family;
-    config.loop.test_params = sim::GetFamily(test).OodParams();
+    config.loop.test_params = sim::GetFamily(config.loop.TestFamily()).OodParams();
   }
   ValidateFields(config, "apb varibad");
   const std::unique_ptr<rl::OnPolicyLoop> loop = rl::MakeVaribadLoop(config);

@@ -47,7 +47,7 @@ PearlLoop::PearlLoop(const PearlRunConfig& config, dist::Communicator* comm)
       task_rng_(config.loop.seed, kTaskStream) {
   config_.Validate();
   const PearlLoopConfig& c = config_.loop;
-  const std::string test_family = c.test_family.empty() ? c.family : c.test_family;
+  const std::string& test_family = c.TestFamily();
   test_params_ = c.test_params.empty() ? sim::GetFamily(test_family).OodParams() : c.test_params;
   const auto [ds, da] = sim::FamilyDims(c.family);
   if (sim::FamilyDims(test_family) != std::pair{ds, da})
@@ -212,7 +212,7 @@ namespace {
 PearlTestResult TestPearl(const PearlRunConfig& config, const std::vector<double>& test_params,
                           PearlLearner& learner, int64_t env_steps) {
   const PearlLoopConfig& c = config.loop;
-  const std::string test_family = c.test_family.empty() ? c.family : c.test_family;
+  const std::string& test_family = c.TestFamily();
   Evaluator evaluator(test_family, test_params,
                       EvalProtocol{.episodes = c.eval_episodes, .mode = ActionMode::kDeterministic,
                                    .carry_context = true},
@@ -275,7 +275,7 @@ std::string PearlMetaTrainingToml(PearlRunConfig config) {
 PearlTestResult TestPearlPolicy(const PearlRunConfig& config, const std::string& policy) {
   config.Validate();
   const PearlLoopConfig& c = config.loop;
-  const std::string test_family = c.test_family.empty() ? c.family : c.test_family;
+  const std::string& test_family = c.TestFamily();
   const std::vector<double> test_params =
       c.test_params.empty() ? sim::GetFamily(test_family).OodParams() : c.test_params;
   const auto [ds, da] = sim::FamilyDims(c.family);
@@ -286,8 +286,7 @@ PearlTestResult TestPearlPolicy(const PearlRunConfig& config, const std::string&
 }
 
 void PearlLoop::WriteFinalFiles(const std::string& dir) const {
-  const std::string test_family =
-      config_.loop.test_family.empty() ? config_.loop.family : config_.loop.test_family;
+  const std::string& test_family = config_.loop.TestFamily();
   WriteTestEpisodesCsv(dir + "/adaptation.csv", curve_, test_params_, config_.loop.eval_episodes,
                        sim::GetFamily(test_family).Horizon(), eval_returns_, "pearl");
   learner_->SaveEncoder(dir + "/encoder.h5");
