@@ -4,10 +4,12 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "common/atomic_file.h"
 #include "common/error.h"
 #include "rl/training_run.h"
 #include "storage/hdf5.h"
@@ -67,6 +69,19 @@ inline void WriteRunHeader(h5::File& f, const std::string& format, int64_t forma
   f.WriteAttribute("/", "run", run.description);
   f.WriteAttribute("/", "identity", run.identity);
   f.WriteAttribute("/", "code_version", std::string(APB_VERSION));
+}
+
+// Writes a one-process loop's checkpoint: `path` atomically (a failed write keeps the previous
+// file), its header, then what write_state writes.
+inline void SaveRunCheckpoint(const std::string& path, const std::string& format,
+                              int64_t format_version, const RunDescription& run,
+                              const std::function<void(h5::File&)>& write_state) {
+  WriteAtomically(path, [&](const std::string& tmp) {
+    h5::File f = h5::File::Create(tmp);
+    WriteRunHeader(f, format, format_version, run);
+    write_state(f);
+    f.Close();
+  });
 }
 
 // Opens `path`, a loop's checkpoint, after checking its header: apb::Error if the file is

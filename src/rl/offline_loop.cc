@@ -2,7 +2,6 @@
 
 #include <cstdio>
 
-#include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/rate_window.h"
 #include "rl/checkpoint_io.h"
@@ -81,14 +80,11 @@ std::string OfflineLoop::TimingSummary() const {
 //   eval/..., learner/...
 
 void OfflineLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
-    WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
+  SaveRunCheckpoint(path, std::string(kFormat), kFormatVersion, run, [&](h5::File& f) {
     WriteUpdates(f, updates_, losses_);
     WriteCurve(f, "loop", curve_, config_.params.size());
     evaluator_->Save(f, "eval");
     learner_->Save(f, "learner");
-    f.Close();
   });
 }
 

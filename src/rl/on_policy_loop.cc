@@ -3,7 +3,6 @@
 #include <chrono>
 #include <cstdio>
 
-#include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/rate_window.h"
 #include "rl/checkpoint_io.h"
@@ -213,9 +212,7 @@ std::string OnPolicyLoop::TimingSummary() const {
 // Checkpoints fall between iterations, so the rollout store holds nothing to keep.
 
 void OnPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription& run) const {
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
-    WriteRunHeader(f, std::string(kFormat), kFormatVersion, run);
+  SaveRunCheckpoint(path, std::string(kFormat), kFormatVersion, run, [&](h5::File& f) {
     WriteVector(f, "loop/step", std::vector<int64_t>{step_});
     WriteVector(f, "loop/iterations", std::vector<int64_t>{iterations_});
     WriteVector(f, "loop/last_loss", std::vector<double>{last_loss_});
@@ -232,7 +229,6 @@ void OnPolicyLoop::SaveCheckpoint(const std::string& path, const RunDescription&
       test_evaluator_->Save(f, "test_eval");
     }
     learner_->Save(f, "learner");
-    f.Close();
   });
 }
 
