@@ -1,6 +1,7 @@
 // Whole vectors in and out of a checkpoint file: the pieces each component's Save and Load
 // write their state with (dataset shape checked on read); and the parts every loop's
-// checkpoint shares: its header attributes and its evaluation curve.
+// checkpoint shares: its header attributes, its evaluation curve, and (one process) the file's
+// atomic write.
 #pragma once
 
 #include <filesystem>
