@@ -1,7 +1,7 @@
 // Whole vectors in and out of a checkpoint file: the pieces each component's Save and Load
 // write their state with (dataset shape checked on read); and the parts every loop's
 // checkpoint shares: its header attributes, its evaluation curve, and (one process) the file's
-// atomic write.
+// write through rank_checkpoint.h.
 #pragma once
 
 #include <filesystem>
@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "common/atomic_file.h"
 #include "common/error.h"
+#include "rl/rank_checkpoint.h"
 #include "rl/training_run.h"
 #include "storage/hdf5.h"
 #include "storage/learner_blocks.h"
@@ -72,17 +72,14 @@ inline void WriteRunHeader(h5::File& f, const std::string& format, int64_t forma
   f.WriteAttribute("/", "code_version", std::string(APB_VERSION));
 }
 
-// Writes a one-process loop's checkpoint: `path` atomically (a failed write keeps the previous
-// file), its header, then what write_state writes.
+// Writes a one-process loop's checkpoint: its header, then what write_state writes, as
+// SaveRankCheckpoint's one-process path does (atomically: a failed write keeps the old file).
 inline void SaveRunCheckpoint(const std::string& path, const std::string& format,
                               int64_t format_version, const RunDescription& run,
                               const std::function<void(h5::File&)>& write_state) {
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
-    WriteRunHeader(f, format, format_version, run);
-    write_state(f);
-    f.Close();
-  });
+  SaveRankCheckpoint(
+      path, /*comm=*/nullptr, /*total=*/0,
+      [&](h5::File& f) { WriteRunHeader(f, format, format_version, run); }, write_state);
 }
 
 // Opens `path`, a loop's checkpoint, after checking its header: apb::Error if the file is
