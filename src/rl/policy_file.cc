@@ -4,10 +4,10 @@
 #include <cmath>
 #include <sstream>
 
-#include "common/atomic_file.h"
 #include "common/error.h"
 #include "storage/param_checkpoint.h"
 #include "storage/hdf5.h"
+#include "storage/hdf5_atomic.h"
 
 namespace apb::rl {
 namespace {
@@ -96,8 +96,7 @@ void CheckLearnerSizes(const h5::File& f, const LearnerPolicyInfo& info) {
 void SavePolicy(const std::string& path, const nn::ApbPolicy& policy, const PolicyInfo& info) {
   nn::ParamSet& params = const_cast<nn::ParamSet&>(policy.params());  // only read
   const storage::CheckpointEntry entries[] = {{"actor", &params, nullptr}};
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
+  h5::CreateAtomically(path, [&](h5::File& f) {
     storage::WriteCheckpointHeader(f);
     storage::WriteCheckpointEntries(f, entries);
     const nn::ApbPolicyConfig& c = policy.config();
@@ -108,7 +107,6 @@ void SavePolicy(const std::string& path, const nn::ApbPolicy& policy, const Poli
     f.WriteAttribute("/", "policy_shared_backbone", static_cast<int64_t>(c.shared_backbone));
     f.WriteAttribute("/", "task_family", info.family);
     f.WriteAttribute("/", "task_params", Join(info.params));
-    f.Close();
   });
 }
 
@@ -117,8 +115,7 @@ void SaveLearnerPolicy(const std::string& path, const nn::ParamSet& actor,
                        const std::function<void(h5::File&)>& more) {
   const storage::CheckpointEntry entries[] = {
       {"actor", &const_cast<nn::ParamSet&>(actor), nullptr}};  // only read
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
+  h5::CreateAtomically(path, [&](h5::File& f) {
     storage::WriteCheckpointHeader(f);
     storage::WriteCheckpointEntries(f, entries);
     f.WriteAttribute("/", "policy_kind", info.kind);
@@ -129,7 +126,6 @@ void SaveLearnerPolicy(const std::string& path, const nn::ParamSet& actor,
     f.WriteAttribute("/", "task_family", info.family);
     f.WriteAttribute("/", "task_params", Join(info.params));
     if (more) more(f);
-    f.Close();
   });
 }
 

@@ -3,8 +3,8 @@
 #include <filesystem>
 #include <vector>
 
-#include "common/atomic_file.h"
 #include "common/error.h"
+#include "storage/hdf5_atomic.h"
 #include "storage/learner_blocks.h"
 
 namespace apb::rl {
@@ -30,11 +30,9 @@ void SaveRankCheckpoint(const std::string& path, dist::Communicator* comm, int64
                         const std::function<void(h5::File&)>& write_header,
                         const std::function<void(h5::File&)>& write_state) {
   if (!Distributed(comm)) {
-    WriteAtomically(path, [&](const std::string& tmp) {
-      h5::File f = h5::File::Create(tmp);
+    h5::CreateAtomically(path, [&](h5::File& f) {
       write_header(f);
       write_state(f);
-      f.Close();
     });
     return;
   }
@@ -44,8 +42,7 @@ void SaveRankCheckpoint(const std::string& path, dist::Communicator* comm, int64
     comm->SendBytes(0, mine.Image());
     return;
   }
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
+  h5::CreateAtomically(path, [&](h5::File& f) {
     write_header(f);
     storage::LearnerBlockMerger merger(&f, total);
     for (int r = 0; r < comm->size(); ++r) {
@@ -58,7 +55,6 @@ void SaveRankCheckpoint(const std::string& path, dist::Communicator* comm, int64
       merger.Add(h5::File::OpenImage(bytes, PartName(path, r)), b.lo, b.size());
     }
     merger.Finish();
-    f.Close();
   });
 }
 

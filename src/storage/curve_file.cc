@@ -7,6 +7,7 @@
 #include "common/error.h"
 #include "common/file_checks.h"
 #include "storage/hdf5.h"
+#include "storage/hdf5_atomic.h"
 
 namespace apb::storage {
 namespace {
@@ -40,8 +41,7 @@ void WriteCurveCsv(const std::string& path, const Curve& curve) {
 
 void WriteCurveHdf5(const std::string& path, const Curve& curve) {
   CheckShape(curve);
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
+  h5::CreateAtomically(path, [&](h5::File& f) {
     const hsize_t e = curve.steps.size(), n = NumLearners(curve);
     f.Write<int64_t>("steps", curve.steps, {e});
     std::vector<double> flat;
@@ -49,7 +49,6 @@ void WriteCurveHdf5(const std::string& path, const Curve& curve) {
     for (const auto& row : curve.returns) flat.insert(flat.end(), row.begin(), row.end());
     f.Write<double>("returns", flat, {e, n});
     for (const auto& [key, value] : curve.attributes) f.WriteAttribute("/", key, value);
-    f.Close();
   });
 }
 

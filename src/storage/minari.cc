@@ -11,6 +11,7 @@
 #include "common/file_checks.h"
 #include "storage/finite.h"
 #include "storage/hdf5_append.h"
+#include "storage/hdf5_atomic.h"
 
 namespace apb::storage {
 namespace {
@@ -106,8 +107,7 @@ void WriteEpisode(const Dataset& d, int64_t index, int64_t begin, int64_t end, h
 
 void WriteMainData(const Dataset& d, const std::string& id, const std::string& path) {
   const int64_t episodes = static_cast<int64_t>(d.episode_starts.size());
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
+  h5::CreateAtomically(path, [&](h5::File& f) {
     for (int64_t e = 0; e < episodes; ++e) {
       const int64_t end = e + 1 < episodes ? d.episode_starts[e + 1] : d.size();
       WriteEpisode(d, e, d.episode_starts[e], end, f);
@@ -123,7 +123,6 @@ void WriteMainData(const Dataset& d, const std::string& id, const std::string& p
     h5::WriteTextAttribute(f, "/", "algorithm_name", d.info.policy_source);
     h5::WriteTextAttribute(f, "/", "code_version", d.info.code_version);
     h5::WriteDoubleAttribute(f, "/", "task_param", d.info.task_param);
-    f.Close();
   });
 }
 

@@ -4,10 +4,10 @@
 #include <cmath>
 #include <cstring>
 
-#include "common/atomic_file.h"
 #include "common/error.h"
 #include "storage/finite.h"
 #include "storage/hdf5.h"
+#include "storage/hdf5_atomic.h"
 #include "storage/learner_blocks.h"
 
 namespace apb::storage {
@@ -131,11 +131,9 @@ void WriteCheckpointHeader(h5::File& file) {
 }
 
 void SaveCheckpoint(const std::string& path, std::span<const CheckpointEntry> entries) {
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File file = h5::File::Create(tmp);
+  h5::CreateAtomically(path, [&](h5::File& file) {
     WriteCheckpointHeader(file);
     WriteCheckpointEntries(file, entries);
-    file.Close();
   });
 }
 

@@ -1,9 +1,9 @@
 #include "storage/state_sample.h"
 
-#include "common/atomic_file.h"
 #include "common/error.h"
 #include "storage/finite.h"
 #include "storage/hdf5.h"
+#include "storage/hdf5_atomic.h"
 
 namespace apb::storage {
 
@@ -14,12 +14,10 @@ void WriteStateSample(const std::string& path, const StateSample& s) {
   if (const int64_t i = FirstNonFinite(s.states); i >= 0)
     throw Error("state sample " + path + ": state " + std::to_string(i / s.obs_dim) +
                 " holds a non-finite value");
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
+  h5::CreateAtomically(path, [&](h5::File& f) {
     f.Write<float>("states", s.states,
                    {static_cast<hsize_t>(s.num_tasks), static_cast<hsize_t>(s.per_task),
                     static_cast<hsize_t>(s.obs_dim)});
-    f.Close();
   });
 }
 

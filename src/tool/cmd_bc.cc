@@ -11,7 +11,6 @@
 #include <numeric>
 #include <string>
 
-#include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/file_checks.h"
 #include "rl/algos/bc.h"
@@ -21,6 +20,7 @@
 #include "storage/dataset.h"
 #include "storage/hdf5.h"
 #include "storage/hdf5_append.h"
+#include "storage/hdf5_atomic.h"
 #include "tool/commands.h"
 #include "tool/run_flags.h"
 #include "tool/run_output.h"
@@ -47,8 +47,7 @@ void WriteResult(const BcFlags& f, const std::string& dir, const storage::Datase
     steps.push_back(static_cast<int64_t>(u));
     logged.push_back(losses[u]);
   }
-  WriteAtomically(dir + "/bc.h5", [&](const std::string& tmp) {
-    h5::File h = h5::File::Create(tmp);
+  h5::CreateAtomically(dir + "/bc.h5", [&](h5::File& h) {
     h.Write<double>("eval_returns", returns, {returns.size()});
     h.Write<int64_t>("loss_steps", steps, {steps.size()});
     h.Write<double>("losses", logged, {logged.size()});
@@ -63,7 +62,6 @@ void WriteResult(const BcFlags& f, const std::string& dir, const storage::Datase
     h.WriteAttribute("/", "updates", f.config.updates);
     h.WriteAttribute("/", "batch", static_cast<int64_t>(f.config.batch));
     h.WriteAttribute("/", "code_version", APB_VERSION);
-    h.Close();
   });
 }
 

@@ -5,11 +5,11 @@
 #include <filesystem>
 #include <limits>
 
-#include "common/atomic_file.h"
 #include "common/error.h"
 #include "rl/checkpoint_io.h"
 #include "storage/hdf5.h"
 #include "storage/hdf5_append.h"
+#include "storage/hdf5_atomic.h"
 #include "storage/param_checkpoint.h"
 
 namespace apb::rl {
@@ -109,13 +109,11 @@ void WorldModelLearner::Load(const h5::File& f, const std::string& g) {
 void WorldModelLearner::SaveModel(const std::string& path) const {
   nn::ParamSet& params = const_cast<nn::ParamSet&>(params_);  // only read
   const storage::CheckpointEntry entries[] = {{"world_model", &params, nullptr}};
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
+  h5::CreateAtomically(path, [&](h5::File& f) {
     storage::WriteCheckpointHeader(f);
     storage::WriteCheckpointEntries(f, entries);
     // what the tensors' shapes do not tell: the window the encoder was trained on
     f.WriteAttribute("/", "context_horizon", config_.context_horizon);
-    f.Close();
   });
 }
 
@@ -199,8 +197,7 @@ void MetaDtLearner::SaveModel(const std::string& path) const {
   }
   const std::vector<float> mean(data_.state_mean().begin(), data_.state_mean().end());
   const std::vector<float> std(data_.state_std().begin(), data_.state_std().end());
-  WriteAtomically(path, [&](const std::string& tmp) {
-    h5::File f = h5::File::Create(tmp);
+  h5::CreateAtomically(path, [&](h5::File& f) {
     storage::WriteCheckpointHeader(f);
     storage::WriteCheckpointEntries(f, entries);
     WriteVector(f, "state_mean", mean);
@@ -210,7 +207,6 @@ void MetaDtLearner::SaveModel(const std::string& path) const {
     f.WriteAttribute("/", "horizon", config_.horizon);
     f.WriteAttribute("/", "prompt_length", config_.prompt_length);
     f.WriteAttribute("/", "max_timestep", data_.config().max_timestep);
-    f.Close();
   });
 }
 
