@@ -59,10 +59,6 @@ class LossCurveLoop : public TrainingRun {
   std::string curve_quantity() const override { return "loss"; }
   void SaveCheckpoint(const std::string& path, const RunDescription& run) const override;
   void LoadCheckpoint(const std::string& path, const RunDescription& run) override;
-  void set_checkpoint_hook(int64_t every, std::function<void()> hook) override {
-    checkpoint_every_ = every;
-    checkpoint_hook_ = std::move(hook);
-  }
   void SavePolicy(const std::string& path) const override { learner_->SaveModel(path); }
   std::string TimingSummary() const override;
 
@@ -76,8 +72,6 @@ class LossCurveLoop : public TrainingRun {
   int64_t updates_ = 0;
   std::vector<double> losses_;
   std::vector<EvalPoint> curve_;
-  int64_t checkpoint_every_ = 0;
-  std::function<void()> checkpoint_hook_;
 };
 
 }  // namespace apb::rl

@@ -94,10 +94,6 @@ class OffPolicyLoop : public TrainingRun {
   const std::vector<double>& params() const override { return config_.params; }
   void SaveCheckpoint(const std::string& path, const RunDescription& run) const override;
   void LoadCheckpoint(const std::string& path, const RunDescription& run) override;
-  void set_checkpoint_hook(int64_t every, std::function<void()> hook) override {
-    checkpoint_every_ = every;
-    checkpoint_hook_ = std::move(hook);
-  }
   void SavePolicy(const std::string& path) const override;
   // DIR/replay_states.h5: up to 500 states of every learner's replay buffer, evenly spaced
   // through it (the inputs of `apb coverage`). Collective over MPI ranks; rank 0 writes.
@@ -151,8 +147,6 @@ class OffPolicyLoop : public TrainingRun {
   double sim_seconds_ = 0.0, eval_seconds_ = 0.0;
   std::vector<EvalPoint> curve_;
   std::function<void(const TransitionRows&)> transition_sink_;
-  int64_t checkpoint_every_ = 0;
-  std::function<void()> checkpoint_hook_;
   nn::RowMatrix obs_, next_obs_, actions_;  // (num_learners x dim)
 };
 

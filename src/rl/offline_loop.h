@@ -76,10 +76,6 @@ class OfflineLoop : public TrainingRun {
   const std::vector<double>& params() const override { return config_.params; }
   void SaveCheckpoint(const std::string& path, const RunDescription& run) const override;
   void LoadCheckpoint(const std::string& path, const RunDescription& run) override;
-  void set_checkpoint_hook(int64_t every, std::function<void()> hook) override {
-    checkpoint_every_ = every;
-    checkpoint_hook_ = std::move(hook);
-  }
   void SavePolicy(const std::string& path) const override;
   std::string TimingSummary() const override;
 
@@ -103,8 +99,6 @@ class OfflineLoop : public TrainingRun {
   std::vector<double> losses_;
   double eval_seconds_ = 0.0;
   std::vector<EvalPoint> curve_;
-  int64_t checkpoint_every_ = 0;
-  std::function<void()> checkpoint_hook_;
 };
 
 }  // namespace apb::rl

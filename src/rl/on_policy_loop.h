@@ -130,10 +130,6 @@ class OnPolicyLoop : public TrainingRun, private RolloutSource {
   const std::vector<double>& params() const override { return config_.params; }
   void SaveCheckpoint(const std::string& path, const RunDescription& run) const override;
   void LoadCheckpoint(const std::string& path, const RunDescription& run) override;
-  void set_checkpoint_hook(int64_t every, std::function<void()> hook) override {
-    checkpoint_every_ = every;
-    checkpoint_hook_ = std::move(hook);
-  }
   void SavePolicy(const std::string& path) const override;
   // DIR/adaptation.csv (rl/test_episodes_file.h) when the run has a test; DIR/eval_episodes.csv
   // (the same layout, on the training tasks) when the learner carries its context.
@@ -183,8 +179,6 @@ class OnPolicyLoop : public TrainingRun, private RolloutSource {
   double last_loss_ = 0.0;
   double sim_seconds_ = 0.0, eval_seconds_ = 0.0;
   std::vector<EvalPoint> curve_;
-  int64_t checkpoint_every_ = 0;
-  std::function<void()> checkpoint_hook_;
   nn::RowMatrix obs_, next_obs_, actions_;  // (num_envs x dim)
   std::vector<float> log_prob_;             // (num_envs)
 };

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace apb::rl {
@@ -64,8 +65,12 @@ class TrainingRun {
   virtual void SaveCheckpoint(const std::string& path, const RunDescription& run) const = 0;
   virtual void LoadCheckpoint(const std::string& path, const RunDescription& run) = 0;
   // Run calls `hook` after every `every` steps (after that step's evaluation), and once more
-  // when it ends between two such steps; every = 0: never.
-  virtual void set_checkpoint_hook(int64_t every, std::function<void()> hook) = 0;
+  // when it ends between two such steps; every = 0: never. Loops hand the two to their
+  // schedule (rl/run_schedule.h); a wrapper of another run forwards them.
+  virtual void set_checkpoint_hook(int64_t every, std::function<void()> hook) {
+    checkpoint_every_ = every;
+    checkpoint_hook_ = std::move(hook);
+  }
 
   // The learned policy as a file that `apb collect`, `apb adapt --backbone` or behaviour
   // cloning read (written after every evaluation).
@@ -75,6 +80,10 @@ class TrainingRun {
   virtual void WriteFinalFiles(const std::string& dir) const {}
   // One line: where the wall time went.
   virtual std::string TimingSummary() const = 0;
+
+ protected:
+  int64_t checkpoint_every_ = 0;
+  std::function<void()> checkpoint_hook_;
 };
 
 }  // namespace apb::rl

@@ -121,10 +121,6 @@ class PearlLoop : public TrainingRun {
   const std::vector<double>& params() const override { return config_.loop.params; }
   void SaveCheckpoint(const std::string& path, const RunDescription& run) const override;
   void LoadCheckpoint(const std::string& path, const RunDescription& run) override;
-  void set_checkpoint_hook(int64_t every, std::function<void()> hook) override {
-    checkpoint_every_ = every;
-    checkpoint_hook_ = std::move(hook);
-  }
   void SavePolicy(const std::string& path) const override;
   // DIR/adaptation.csv (every evaluation's episode returns against the env steps on the test
   // task) and DIR/encoder.h5.
@@ -175,8 +171,6 @@ class PearlLoop : public TrainingRun {
   double sim_seconds_ = 0.0, eval_seconds_ = 0.0;
   std::vector<EvalPoint> curve_;
   std::vector<std::vector<double>> eval_returns_;
-  int64_t checkpoint_every_ = 0;
-  std::function<void()> checkpoint_hook_;
   nn::RowMatrix obs_, actions_;  // (collection envs x dim)
 };
 
