@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <string>
 
@@ -95,8 +96,10 @@ void OodTest(const rl::MamlRunConfig& config, std::span<const float> theta,
   if (params.empty()) params = sim::GetFamily(family).OodParams();
   std::ofstream out(path);
   out << "param,gradient_steps,env_steps,mean_return\n";
+  std::map<double, uint64_t> repeats;  // a task listed again is a fresh draw of its batches
   for (double p : params) {
-    const auto curve = rl::AdaptOnTask(config, theta, p, config.loop.seed ^ kTestSeedSalt);
+    const uint64_t seed = config.loop.seed ^ kTestSeedSalt ^ (repeats[p]++ << 40);
+    const auto curve = rl::AdaptOnTask(config, theta, p, seed);
     char line[160];
     for (size_t k = 0; k < curve.size(); ++k) {
       std::snprintf(line, sizeof line, "%.6g,%zu,%lld,%.6f\n", p, k,

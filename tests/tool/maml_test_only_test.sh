@@ -31,6 +31,16 @@ grep -q "no meta-training" "$work/t.log" || fail "the log does not say that noth
 grep -E '^[0-9.]+,[01],' "$work/full/ood_curve.csv" | cmp - <(tail -n +2 "$work/t1/ood_curve.csv") ||
   fail "one test-time step does not give the full run's first rows"
 
+# a task listed twice: its first test is the full run's, its second other draws of the same task
+"$apb" "${args[@]}" --set "test.params=[0.5, 0.5]" --policy "$work/full/policy.h5" \
+  --out "$work/twice" > "$work/twice.log" 2>&1 || { cat "$work/twice.log"; fail "a repeated task failed"; }
+grep '^0.5,' "$work/full/ood_curve.csv" > "$work/once.csv"
+head -n 4 "$work/twice/ood_curve.csv" | tail -n 3 | cmp - "$work/once.csv" ||
+  fail "the first test of a repeated task is not the full run's"
+tail -n 3 "$work/twice/ood_curve.csv" | cmp -s - "$work/once.csv" &&
+  fail "the second test of a repeated task repeats the first's draws"
+[[ $(grep -c '^0.5,' "$work/twice/ood_curve.csv") == 6 ]] || fail "a repeated task is not tested twice"
+
 expect_refusal "meta-trained with other settings than this run's ([learner] 'inner_lr" \
   "$apb" "${args[@]}" --set learner.inner_lr=0.5 --policy "$work/full/policy.h5" --out "$work/r1"
 expect_refusal "'seed = 3' there, 'seed = 4' here" \

@@ -63,7 +63,8 @@ void VisitFields(MamlConfig& c, V& v) {
 }
 
 // The OOD test (baselines.md §2.3): `steps` test-time gradient steps on each task of
-// `params`, each on a fresh batch of `trajectories` trajectories.
+// `params`, each on a fresh batch of `trajectories` trajectories. A task listed twice is
+// tested twice, on other random draws (apb maml's seeds per repeat).
 struct MamlTestConfig {
   std::string family;          // empty: the training family (cheetah-vel -> cheetah-dir: another)
   std::vector<double> params;  // empty: the test family's OOD task(s)
