@@ -154,6 +154,9 @@ void Run(const MamlFlags& f, CLI::App* cmd) {
 
 void RegisterMaml(CLI::App& app) {
   auto f = std::make_shared<MamlFlags>();
+  // environment steps: 5 meta-iterations of the presets' 2 x 200-step rollouts, so that a
+  // stopped run loses minutes (the common 10000 is 25 iterations, most of an hour here)
+  f->run.checkpoint_every = 2000;
   CLI::App* cmd = app.add_subcommand(
       "maml", "MAML-TRPO / ANIL / CAVIA meta-training, then test-time steps on the OOD task");
   cmd->add_option("--variant", f->variant, "maml, anil or cavia (the preset's section)")

@@ -39,8 +39,8 @@ void AddRunFlags(CLI::App* cmd, const char* unit, RunFlags* f) {
 
 void AddOutputFlags(CLI::App* cmd, RunFlags* f) {
   cmd->add_option("--checkpoint-every", f->checkpoint_every,
-                  "steps (updates) between checkpoints to DIR/checkpoint.h5 (0: none; default "
-                  "10000)");
+                  "steps (updates) between checkpoints to DIR/checkpoint.h5 (0: none; default " +
+                      std::to_string(f->checkpoint_every) + ")");
   cmd->add_option("--resume", f->resume,
                   "continue the run in this directory from its checkpoint (alone: with the "
                   "run's own command line)");
