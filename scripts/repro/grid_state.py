@@ -129,7 +129,7 @@ def cost_key(unit, test_only=None):
 def observed_minutes(ctx, units, states):
     """{cost_key: median wall minutes} of the finished units run on a machine like this one
     (same CPU model, kernel and cores) without a killed attempt: better than the calibration."""
-    here = (cpu_model(), gemm_kernel(), os.cpu_count())
+    here = (cpu_model(), gemm_kernel(ctx.binary), os.cpu_count())
     walls = {}
     for u in units:
         if states[u.id].state != "done" or u.kind == "meta-dt":  # its stages may be shared

@@ -7,7 +7,7 @@ import json
 import os
 
 from . import backbones, commands, runner, store
-from .machine import ReproError, cpu_model, gemm_kernel, sha256
+from .machine import ReproError, cpu_model, gemm_kernel, kernel_of, sha256
 
 
 def _check_command(args, unit, settings, run_dir):
@@ -61,6 +61,7 @@ def import_meta_run(ctx, units, run_dir, experiment, commit, log, binary=None):
     if os.path.isdir(ctx.results_dir(unit)) and store.verify(ctx.results_dir(unit)) is None:
         raise ReproError(f"{ctx.results_dir(unit)} is already a finished unit")
     timing = runner.last_line(log, "time:")
+    kernel = kernel_of(binary) if binary else gemm_kernel()
     config = runner.read_text(os.path.join(run_dir, "config.toml"))
     command = runner.shell_line(["apb", *args])
     backbones.write(os.path.join(run_dir, "backbone.h5"), unit.backbone, {
@@ -68,12 +69,12 @@ def import_meta_run(ctx, units, run_dir, experiment, commit, log, binary=None):
         "steps": steps, "tasks": ctx.settings.meta_tasks, "seed": ctx.settings.meta_seed,
         "meta_train": backbones.section_text(unit.experiment.preset_path, "meta_train"),
         "config": config, "curve_steps": curve_steps, "curve_returns": returns,
-        "cpu": cpu_model(), "kernel": gemm_kernel(), "final_evaluation": final,
+        "cpu": cpu_model(), "kernel": kernel, "final_evaluation": final,
         "imported_from": os.path.abspath(run_dir)})
     record = {"unit": unit.id, "kind": "meta", "experiment": unit.experiment.name,
               "preset": commands.preset_arg(unit.experiment), "commit": commit,
               "binary_sha256": sha256(binary) if binary else None, "cpu_model": cpu_model(),
-              "kernel": gemm_kernel(), "cores": os.cpu_count(),
+              "kernel": kernel, "cores": os.cpu_count(),
               "wall_s": runner.parse_timing(timing)["wall"], "final_evaluation": final,
               "timing": timing, "steps": steps, "learners": ctx.settings.meta_tasks,
               "imported_from": os.path.abspath(run_dir), "finished": runner.utc_now(),

@@ -35,10 +35,8 @@ def cpu_model(cpuinfo="/proc/cpuinfo"):
     return f"{name} ({ids})" if name else ids
 
 
-def gemm_kernel():
-    """The GEMM micro-kernel apb dispatches to on this CPU. For now read from the CPU flags
-    (the build is -march=native: AVX-512F selects the AVX-512 kernel); the one place to change
-    once `apb --version` reports it."""
+def _kernel_from_flags():
+    """The kernel the default build (-march=native) picks here: AVX-512F selects AVX-512."""
     with open("/proc/cpuinfo") as f:
         for line in f:
             if line.startswith("flags"):
@@ -46,10 +44,39 @@ def gemm_kernel():
     return "avx2"
 
 
-def machine_key():
+_kernels = {}  # (path, mtime) -> kernel, so that each binary is asked once
+
+
+def kernel_of(path):
+    """The GEMM kernel family ("avx2", "avx512" or "eigen") the apb at `path` dispatches to on
+    this CPU, from the `gemm:` line of its `--version`: a build limited with APB_ISA picks
+    another kernel than the CPU flags suggest. A binary older than that line gets the flags'
+    guess."""
+    key = (path, os.stat(path).st_mtime_ns)
+    if key not in _kernels:
+        try:
+            out = subprocess.run([path, "--version"], capture_output=True, text=True,
+                                 timeout=60).stdout
+        except (OSError, subprocess.SubprocessError) as e:
+            raise ReproError(f"{path} --version: {e}")
+        line = next((l for l in out.splitlines() if l.startswith("gemm:")), None)
+        _kernels[key] = line.split()[1] if line and len(line.split()) > 1 else _kernel_from_flags()
+    return _kernels[key]
+
+
+def gemm_kernel(binary=None):
+    """The kernel a result of `binary` (a Binary) depends on; with none, that of this
+    checkout's build, or the flags' guess where nothing is built yet."""
+    if binary is not None:
+        return binary.kernel
+    built = os.path.join(ROOT, "build", "src", "tool", "apb")
+    return kernel_of(built) if os.access(built, os.X_OK) else _kernel_from_flags()
+
+
+def machine_key(binary=None):
     """Rates measured on one machine hold for machines with the same key."""
     slug = re.sub(r"[^a-z0-9]+", "-", cpu_model().lower()).strip("-")
-    return f"{slug}-{gemm_kernel()}-{os.cpu_count()}cores"
+    return f"{slug}-{gemm_kernel(binary)}-{os.cpu_count()}cores"
 
 
 def sha256(path):
@@ -77,6 +104,7 @@ class Binary:
     def __init__(self, path, commit):
         self.path, self.commit = path, commit
         self.sha256 = sha256(path)
+        self.kernel = kernel_of(path)
 
 
 def frozen_binary(work_dir, allow_dirty=False):

@@ -20,12 +20,13 @@ SAC_UPDATES = 30           # Meta-DT's stage 0: lockstep SAC steps after the ran
 MDT_UPDATES = {"world-model": (50, 150), "train": (20, 60)}  # two runs of each stage
 
 
-def path(results):
-    return os.path.join(results, "calibration", machine_key() + ".json")
+def path(ctx):
+    """The calibration file of this machine and of the kernel ctx's binary runs."""
+    return os.path.join(ctx.results, "calibration", machine_key(ctx.binary) + ".json")
 
 
-def load(results):
-    p = path(results)
+def load(ctx):
+    p = path(ctx)
     if not os.path.exists(p):
         return {}
     with open(p) as f:
@@ -174,9 +175,9 @@ def calibrate_meta_dt(ctx, data_units, tmp):
     return out
 
 
-def load_warning(results):
+def load_warning(ctx):
     """A line on how loaded the machine was while it calibrated (rates scale with it)."""
-    robots = load(results)
+    robots = load(ctx)
     loads = {r: float(v["load_before"].split()[0]) for r, v in robots.items()}
     busy = {r: l for r, l in loads.items() if l > os.cpu_count()}
     if not busy:
@@ -189,7 +190,7 @@ def load_warning(results):
 def calibrate(ctx, robots_needed, force=False, units=()):
     """Measures the robots not cached yet (all of `robots_needed` with force), and the
     baselines of `units` on robots whose calibration lacks them; returns all."""
-    cached = {} if force else load(ctx.results)
+    cached = {} if force else load(ctx)
     todo = [e for e in robots_needed if e.robot not in cached]
     baseline_todo = [e for e in robots_needed if e not in todo and (
         missing_baselines(cached, e, units) or missing_meta_dt(cached, e, units))]
@@ -223,9 +224,9 @@ def calibrate(ctx, robots_needed, force=False, units=()):
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
     if todo or baseline_todo:
-        p = path(ctx.results)
+        p = path(ctx)
         os.makedirs(os.path.dirname(p), exist_ok=True)
-        doc = {"cpu_model": cpu_model(), "kernel": gemm_kernel(), "cores": os.cpu_count(),
+        doc = {"cpu_model": cpu_model(), "kernel": gemm_kernel(ctx.binary), "cores": os.cpu_count(),
                "robots": cached}
         with open(p + ".tmp", "w") as f:
             json.dump(doc, f, indent=1, sort_keys=True)

@@ -204,7 +204,7 @@ def machine_record(ctx, work, attempts=None):
     attempts = load_attempts(work) if attempts is None else attempts
     walls = [a["wall_s"] for a in attempts if a["wall_s"] is not None]
     return {"commit": ctx.binary.commit, "binary_sha256": ctx.binary.sha256,
-            "cpu_model": cpu_model(), "kernel": gemm_kernel(), "cores": os.cpu_count(),
+            "cpu_model": cpu_model(), "kernel": gemm_kernel(ctx.binary), "cores": os.cpu_count(),
             "nice": ctx.nice, "wall_s": round(sum(walls), 1),
             "killed_attempts": sum(a["wall_s"] is None for a in attempts),
             "attempts": attempts, "finished": utc_now()}
@@ -241,7 +241,8 @@ def finish_training(ctx, unit):
         provenance = {"unit": unit.id, "preset": unit.experiment.name,
                       "command": shell_line(["apb", *args]), "commit": ctx.binary.commit,
                       "steps": extra["steps"], "config": config, "curve_steps": steps,
-                      "curve_returns": returns, "cpu": cpu_model(), "kernel": gemm_kernel(),
+                      "curve_returns": returns, "cpu": cpu_model(),
+                      "kernel": gemm_kernel(ctx.binary),
                       "final_evaluation": done["final_evaluation"]}
         if unit.kind == "meta":
             provenance.update(tasks=ctx.settings.meta_tasks, seed=ctx.settings.meta_seed,

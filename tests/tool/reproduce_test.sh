@@ -27,6 +27,19 @@ grid_cpu=$(PYTHONPATH="$root/scripts" /usr/bin/python3 -c \
   'from repro.machine import cpu_model; print(cpu_model())')
 apb_cpu=$("$apb" --version | sed -n 's/^cpu: //p')
 [[ "$grid_cpu" == "$apb_cpu" ]] || fail "the grid names the CPU '$grid_cpu', apb '$apb_cpu'"
+# ... and the kernel as the binary that runs the units reports it, not as the CPU flags suggest
+printf '#!/bin/sh\necho "apb 0.1.0"\necho "gemm: eigen"\n' > "$work/eigen-apb"
+chmod +x "$work/eigen-apb"
+kernels=$(PYTHONPATH="$root/scripts" /usr/bin/python3 -c '
+import sys
+from repro.machine import Binary, kernel_of, machine_key
+print(kernel_of(sys.argv[1]), machine_key(Binary(sys.argv[1], "test")).split("-")[-2])' \
+  "$work/eigen-apb")
+[[ "$kernels" == "eigen eigen" ]] || fail "the grid took the kernel of a 'gemm: eigen' build as '$kernels'"
+apb_kernel=$("$apb" --version | sed -n 's/^gemm: \([a-z0-9]*\).*/\1/p')
+grid_kernel=$(PYTHONPATH="$root/scripts" /usr/bin/python3 -c \
+  'import sys; from repro.machine import kernel_of; print(kernel_of(sys.argv[1]))' "$apb")
+[[ "$grid_kernel" == "$apb_kernel" ]] || fail "the grid names the kernel '$grid_kernel', apb '$apb_kernel'"
 
 # 1. the backbone: meta-training unit, provenance attributes, adapt reads it unchanged
 "${repro[@]}" run --minutes 5 --only meta-train > "$work/run1.log"
