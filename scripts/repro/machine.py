@@ -52,13 +52,13 @@ def kernel_of(path):
     this CPU, from the `gemm:` line of its `--version`: a build limited with APB_ISA picks
     another kernel than the CPU flags suggest. A binary older than that line gets the flags'
     guess."""
-    key = (path, os.stat(path).st_mtime_ns)
-    if key not in _kernels:
-        try:
-            out = subprocess.run([path, "--version"], capture_output=True, text=True,
-                                 timeout=60).stdout
-        except (OSError, subprocess.SubprocessError) as e:
-            raise ReproError(f"{path} --version: {e}")
+    try:
+        key = (path, os.stat(path).st_mtime_ns)
+        out = None if key in _kernels else subprocess.run(
+            [path, "--version"], capture_output=True, text=True, timeout=60).stdout
+    except (OSError, subprocess.SubprocessError) as e:
+        raise ReproError(f"{path} --version: {e}")
+    if out is not None:
         line = next((l for l in out.splitlines() if l.startswith("gemm:")), None)
         _kernels[key] = line.split()[1] if line and len(line.split()) > 1 else _kernel_from_flags()
     return _kernels[key]
