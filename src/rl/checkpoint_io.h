@@ -1,7 +1,6 @@
 // Whole vectors in and out of a checkpoint file: the pieces each component's Save and Load
 // write their state with (dataset shape checked on read); and the parts every loop's
-// checkpoint shares: its header attributes, its evaluation curve, and (one process) the file's
-// write through rank_checkpoint.h.
+// checkpoint shares: its header attributes, its evaluation curve, and the one-process write.
 #pragma once
 
 #include <filesystem>
@@ -11,9 +10,9 @@
 #include <vector>
 
 #include "common/error.h"
-#include "rl/rank_checkpoint.h"
 #include "rl/training_run.h"
 #include "storage/hdf5.h"
+#include "storage/hdf5_atomic.h"
 #include "storage/learner_blocks.h"
 
 namespace apb::rl {
@@ -72,14 +71,15 @@ inline void WriteRunHeader(h5::File& f, const std::string& format, int64_t forma
   f.WriteAttribute("/", "code_version", std::string(APB_VERSION));
 }
 
-// Writes a one-process loop's checkpoint: its header, then what write_state writes, as
-// SaveRankCheckpoint's one-process path does (atomically: a failed write keeps the old file).
+// Writes a one-process loop's checkpoint: its header, then what write_state writes,
+// atomically (a failed write keeps the old file).
 inline void SaveRunCheckpoint(const std::string& path, const std::string& format,
                               int64_t format_version, const RunDescription& run,
                               const std::function<void(h5::File&)>& write_state) {
-  SaveRankCheckpoint(
-      path, /*comm=*/nullptr, /*total=*/0,
-      [&](h5::File& f) { WriteRunHeader(f, format, format_version, run); }, write_state);
+  h5::CreateAtomically(path, [&](h5::File& f) {
+    WriteRunHeader(f, format, format_version, run);
+    write_state(f);
+  });
 }
 
 // Opens `path`, a loop's checkpoint, after checking its header: apb::Error if the file is
