@@ -228,6 +228,78 @@ def in_distribution_section(datas, results, window=10):
             "|---|---|---|---|---|---|", *rows, ""]
 
 
+# The original MAML's mean return over its 40 tasks after 0-3 test-time VPG steps of 20
+# trajectories: cbfinn/maml_rl icml/icml_cheetah_results_maml.pkl and
+# icml_cheetahdirec_results_maml.pkl (key task_avg_returns; maml_examples/test_maml_cheetah.py).
+PUBLISHED_MAML = {"cheetah-vel": ("40 goals U(0, 2)", [-129.5, -78.6, -66.6, -60.8]),
+                  "cheetah-dir": ("40 random directions", [-50.7, 293.2, 313.5, 315.7])}
+
+
+def task_subsets(family, params):
+    """(label, rows) of the test tasks: all of them, then the original's cheetah-vel range
+    (goals below 2) or each cheetah-dir direction."""
+    out = [(f"all {len(params)} " + ("goals" if family == "cheetah-vel" else "tasks"),
+            np.ones(len(params), bool))]
+    if family == "cheetah-vel":
+        low = params < 2
+        out.append((f"its {low.sum()} goals below 2", low))
+    else:
+        out += [(f"its {(params == d).sum()} tasks of direction {num(d, 0, sign=True)}", params == d)
+                for d in np.unique(params)]
+    return out
+
+
+def maml_protocol_row(tasks, policy, means):
+    """means: (K + 1,) the mean return after k = 0..K steps, or (seeds x (K + 1)) per seed."""
+    m = np.atleast_2d(np.asarray(means, float))
+    level = [pm(m[:, k]) if m.shape[0] > 1 else num(m[0, k]) for k in range(m.shape[1])]
+    gain = [m[:, k] - m[:, 0] for k in (1, 3) if k < m.shape[1]]
+    gain = [f"{num(g.mean(), sign=True)} ± {num(g.std())}" if len(g) > 1 else num(g[0], sign=True)
+            for g in gain]
+    pad = lambda cells, n: cells + ["–"] * (n - len(cells))  # noqa: E731
+    return f"| {tasks} | {policy} | " + " | ".join(pad(level, 4) + pad(gain, 2)) + " |"
+
+
+def maml_protocol_section(results):
+    """The checks of scripts/maml_in_distribution --keep next to the original MAML's."""
+    order = [m for m, _ in FIG5]
+    checks = sorted(results_io.in_distribution(results),
+                    key=lambda c: (c.family, order.index(c.variant), c.seed))
+    if not checks:
+        return []
+    rows = []
+    families = [f for f in PUBLISHED_MAML if any(c.family == f for c in checks)]
+    for family in families + sorted({c.family for c in checks} - set(families)):
+        if family in PUBLISHED_MAML:
+            tasks, means = PUBLISHED_MAML[family]
+            rows.append(maml_protocol_row(f"{family}, {tasks}", "original MAML (published)", means))
+        for variant in [v for v in order if any(c.variant == v for c in checks)]:
+            mine = [c for c in checks if (c.family, c.variant) == (family, variant)]
+            label = BASELINES[variant][0]
+            for c in mine:
+                its = f"{c.iterations} meta-iterations" if c.iterations else "meta-iterations ?"
+                for name, rows_of in task_subsets(family, c.params):
+                    rows.append(maml_protocol_row(f"{family}, {name}",
+                                                  f"{label} seed {c.seed} ({its})",
+                                                  c.returns[rows_of].mean(axis=0)))
+            if len(mine) > 1 and len({c.returns.shape for c in mine}) == 1:
+                rows.append(maml_protocol_row(f"{family}, all tasks",
+                                              f"{label}, {len(mine)} seeds (mean ± std)",
+                                              [c.returns.mean(axis=0) for c in mine]))
+    return ["#### In distribution: the original MAML's test protocol", "",
+            "`scripts/maml_in_distribution --keep` (files in `results/in-distribution/`): a "
+            "policy meta-trained on the family's own distribution takes 3 test-time VPG steps of "
+            "20 trajectories on 40 tasks at the preset's test lr, as the original MAML's "
+            "`maml_examples/test_maml_cheetah.py` does (it halves its lr after the first step); "
+            "cheetah-vel tests the grid unit's `policy.h5` on 40 goals at the midpoints of 40 "
+            "equal bins of our training range [0, 3], cheetah-dir meta-trains apart and tests 20 "
+            "tasks of each direction. Mean return over the tasks after k steps; the original's "
+            "rows are the means of its published results (cbfinn/maml_rl `icml/*_maml.pkl`). "
+            "The reward functions are not the same code (apb.md §6): compare gains, not levels.",
+            "", "| tasks | policy | k = 0 | 1 | 2 | 3 | gain after 1 step | after 3 |",
+            "|---|---|---|---|---|---|---|---|", *rows, ""]
+
+
 def not_in_grid(experiments):
     """The sentence on what of Figure 5 the grid does not run, one clause per baseline."""
     groups = {}  # baselines of one preset folder left out on the same experiments: one clause
@@ -380,7 +452,7 @@ def build(results, experiments, settings, figures_dir):
           "successive episodes on the OOD task, the first zero-shot, the others prompted by "
           "its own earlier ones (the test column: the first → the last). "
           f"{not_in_grid(experiments)}", "", *fig5_section(datas, results, figures_dir), "",
-          *in_distribution_section(datas, results),
+          *in_distribution_section(datas, results), *maml_protocol_section(results),
           "### Figure 6: behaviour cloning", "",
           "Per seed the mean return of its evaluation episodes at H_eval; mean over seeds with "
           "a Student-t 95% interval, the difference with the bootstrap interval as above.", "",

@@ -1,10 +1,11 @@
 """Reading finished units back from results/ (only folders whose `done` manifest verifies):
 adaptation curves of a method and protocol with their seed groups joined, meta-training
-curves, BC returns."""
+curves, BC returns; and the MAML family's in-distribution checks (not units)."""
 import csv
 import dataclasses
 import glob
 import os
+import re
 
 import numpy as np
 
@@ -170,3 +171,45 @@ def expert(results, experiment):
         return None
     steps, returns = read_curve(folder)
     return Curves(steps, returns, [store.read_unit_json(folder)])
+
+
+@dataclasses.dataclass
+class InDistribution:
+    family: str             # the tasks tested on (cheetah-vel, cheetah-dir)
+    variant: str            # maml, anil or cavia
+    seed: int
+    iterations: int | None  # meta-iterations behind the policy; None: not recorded
+    params: np.ndarray      # (tasks,) each test task's parameter
+    returns: np.ndarray     # (tasks x (K + 1)) mean return after k = 0..K test-time steps
+
+
+def in_distribution(results):
+    """The checks `scripts/maml_in_distribution --keep` filed under
+    in-distribution/<family>/<variant>/seed<S>/, by family, variant and seed. Their
+    meta-iterations: a --cheetah-dir run's own (its command), else those of the grid's unit
+    whose policy it tested (that unit's unit.json)."""
+    out = []
+    for folder in glob.glob(os.path.join(results, "in-distribution", "*", "*", "seed*")):
+        seed = re.fullmatch(r"seed(\d+)", os.path.basename(folder))
+        if not seed:  # a folder being filed (seedS.tmp)
+            continue
+        family, variant = folder.split(os.sep)[-3:-1]
+        path = os.path.join(folder, "ood_curve.csv")
+        rows = read_rows(path)
+        steps = sorted({int(r["gradient_steps"]) for r in rows})
+        at = [[r for r in rows if int(r["gradient_steps"]) == k] for k in steps]
+        params = [[float(r["param"]) for r in a] for a in at]
+        if not rows or steps != list(range(len(steps))) or any(p != params[0] for p in params):
+            raise ValueError(f"{path}: not the same tasks after every step 0..K")
+        returns = np.array([[float(r["mean_return"]) for r in a] for a in at]).T
+        with open(os.path.join(folder, "command.txt")) as f:
+            command = f.read().split("\n")
+        if "--iterations" in command:
+            iterations = int(command[command.index("--iterations") + 1])
+        else:
+            unit = os.path.join(results, family, variant, seed.group(0))
+            iterations = (store.read_unit_json(unit).get("iterations")
+                          if finished(unit) else None)
+        out.append(InDistribution(family, variant, int(seed.group(1)), iterations,
+                                  np.array(params[0]), returns))
+    return sorted(out, key=lambda c: (c.family, c.variant, c.seed))

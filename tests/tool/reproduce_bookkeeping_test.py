@@ -420,6 +420,69 @@ class MetaDtStateTest(unittest.TestCase):
         self.assertIn(f"at APB's {budget:,} OOD steps", md)
 
 
+class MamlProtocolTest(unittest.TestCase):
+    """The in-distribution checks filed by scripts/maml_in_distribution --keep, read back and
+    tabled next to the original MAML's published means."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.results = self.tmp.name
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def check(self, family, variant, seed, curve, command):
+        folder = os.path.join(self.results, "in-distribution", family, variant, f"seed{seed}")
+        os.makedirs(folder)
+        with open(os.path.join(folder, "ood_curve.csv"), "w") as f:
+            f.write("param,gradient_steps,env_steps,mean_return\n" + curve)
+        with open(os.path.join(folder, "command.txt"), "w") as f:
+            f.write("\n".join(command) + "\n")
+        return folder
+
+    def test_tasks_by_step_and_the_iterations_behind_the_policy(self):
+        # cheetah-dir: meta-trained by the check itself, its iterations on its command line
+        self.check("cheetah-dir", "anil", 1, "-1,0,0,10\n-1,1,4000,30\n1,0,0,-20\n1,1,4000,0\n",
+                   ["maml", "--variant", "anil", "--iterations", "50", "--out", "x"])
+        # cheetah-vel: the grid unit's policy, its iterations in that unit's unit.json
+        self.check("cheetah-vel", "cavia", 2, "0.5,0,0,-100\n0.5,1,4000,-90\n2.5,0,0,-300\n"
+                   "2.5,1,4000,-250\n", ["maml", "--variant", "cavia", "--policy", "p.h5"])
+        store.write_unit(os.path.join(self.results, "cheetah-vel", "cavia", "seed2"),
+                         {store.UNIT_JSON: json.dumps({"iterations": 100})})
+        os.makedirs(os.path.join(self.results, "in-distribution", "cheetah-vel", "cavia",
+                                 "seed3.tmp"))  # being filed: not read
+        a, b = results_io.in_distribution(self.results)
+        self.assertEqual((a.family, a.variant, a.seed, a.iterations), ("cheetah-dir", "anil", 1, 50))
+        self.assertEqual((a.params.tolist(), a.returns.tolist()), ([-1, 1], [[10, 30], [-20, 0]]))
+        self.assertEqual((b.family, b.variant, b.seed, b.iterations), ("cheetah-vel", "cavia", 2, 100))
+        md = "\n".join(report.maml_protocol_section(self.results))
+        self.assertIn("| cheetah-dir, 40 random directions | original MAML (published) | −50.7 | "
+                      "293.2 | 313.5 | 315.7 | +343.9 | +366.4 |", md)
+        # means over the tasks: (10 - 20) / 2 = -5 -> (30 + 0) / 2 = 15; no third step
+        self.assertIn("| cheetah-dir, all 2 tasks | ANIL seed 1 (50 meta-iterations) | −5.0 | 15.0 "
+                      "| – | – | +20.0 | – |", md)
+        self.assertIn("| cheetah-dir, its 1 tasks of direction −1 | ANIL seed 1 (50 "
+                      "meta-iterations) | 10.0 | 30.0 | – | – | +20.0 | – |", md)
+        self.assertIn("| cheetah-dir, its 1 tasks of direction +1 | ANIL seed 1 (50 "
+                      "meta-iterations) | −20.0 | 0.0 | – | – | +20.0 | – |", md)
+        self.assertIn("| cheetah-vel, its 1 goals below 2 | CAVIA seed 2 (100 meta-iterations) | "
+                      "−100.0 | −90.0 | – | – | +10.0 | – |", md)
+        self.assertLess(md.index("| cheetah-vel,"), md.index("| cheetah-dir,"))  # the grid's order
+
+    def test_mean_over_seeds_and_a_curve_that_skips_a_step(self):
+        for seed, r in ((1, (-10, -4)), (2, (-20, -8))):
+            self.check("cheetah-vel", "maml", seed, f"1,0,0,{r[0]}\n1,1,4000,{r[1]}\n",
+                       ["maml", "--policy", "p.h5"])
+        md = "\n".join(report.maml_protocol_section(self.results))
+        # per seed the gain +6 and +12: mean 9, std 3; levels -15 ± 5 and -6 ± 2
+        self.assertIn("| cheetah-vel, all tasks | MAML-TRPO, 2 seeds (mean ± std) | −15.0 ± 5.0 | "
+                      "−6.0 ± 2.0 | – | – | +9.0 ± 3.0 | – |", md)
+        self.assertIn("meta-iterations ?", md)  # no grid unit behind the policy here
+        self.check("cheetah-vel", "anil", 1, "1,0,0,-1\n1,2,8000,-2\n", ["maml"])
+        with self.assertRaisesRegex(ValueError, "anil/seed1/ood_curve.csv: not the same tasks"):
+            results_io.in_distribution(self.results)
+
+
 class ProvenanceTest(unittest.TestCase):
     def test_check_names_the_differing_key(self):
         experiments, settings, _ = grid.build("test")
