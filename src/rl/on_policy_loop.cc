@@ -155,7 +155,9 @@ EvalPoint OnPolicyLoop::Evaluate() {
 void OnPolicyLoop::Run(const std::function<void(const RunProgress&)>& on_progress,
                        const std::function<void(const EvalPoint&)>& on_eval,
                        double progress_seconds) {
-  RateWindow rates(60.0);
+  // progress comes once per iteration, a minute or more at the presets' sizes: over one minute
+  // the ETA would follow the last iteration alone and swing with the host's load
+  RateWindow rates(300.0);
   rates.Add(0.0, {static_cast<double>(step_), static_cast<double>(iterations_)});
   RunHooks hooks{
       .position = [&] { return step_; },
