@@ -47,15 +47,23 @@ void RecordMachine(const std::string& dir, bool resumed, int64_t step) {
   storage::WriteTextFileAtomically(path, text.str());
 }
 
+// Two decimals below 10 per second: a meta-iteration of MAML's 40 tasks can take a minute.
+std::string Rate(double per_s) {
+  char text[32];
+  std::snprintf(text, sizeof text, per_s < 10 ? "%.2f" : "%.0f", per_s);
+  return text;
+}
+
 std::string ProgressDetail(const rl::RunProgress& p, const std::string& quantity) {
   char detail[160];
   if (quantity != "return") {  // no environment: the rate and the training loss
-    std::snprintf(detail, sizeof detail, "%.0f updates/s  %s %.4g", p.updates_per_s,
+    std::snprintf(detail, sizeof detail, "%s updates/s  %s %.4g", Rate(p.updates_per_s).c_str(),
                   quantity.c_str(), p.last_loss);
     return detail;
   }
-  std::snprintf(detail, sizeof detail, "%.0f env-steps/s  %.0f updates/s  eval %.1f",
-                p.env_steps_per_s, p.updates_per_s, p.last_eval ? p.last_eval->Mean() : 0.0);
+  std::snprintf(detail, sizeof detail, "%.0f env-steps/s  %s updates/s  eval %.1f",
+                p.env_steps_per_s, Rate(p.updates_per_s).c_str(),
+                p.last_eval ? p.last_eval->Mean() : 0.0);
   return detail;
 }
 
