@@ -164,6 +164,9 @@ PY
 "${imp[@]}" status --units --no-calibrate > "$work/status.log"
 grep -q "meta-train/test-cheetah-vel *done" "$work/status.log" ||
   fail "the imported meta-training unit is not done"
+# no calibration read: the minutes cover the units with a rate and say how many lack one
+grep -Eq "^unfinished: .* for [0-9]+ unit\(s\) on this machine; [1-9][0-9]* more not known yet" \
+  "$work/status.log" || { tail -3 "$work/status.log"; fail "status hides the units it has no rate for"; }
 echo "reproduce_test: an outside run imports as the grid's unit; unfinished or changed runs are refused"
 
 # 6. Meta-DT: the data unit (stage 0), then a unit killed in stage 2 continues there
@@ -206,6 +209,8 @@ echo "reproduce_test: Meta-DT resumes at its stage, shares stages 1-2, regenerat
 "${repro[@]}" run --minutes 5 > "$work/run-all.log"
 "${repro[@]}" status > "$work/status.log"
 grep -q "44 units: 43 done, 1 not implemented" "$work/status.log" || { cat "$work/status.log"; fail "grid"; }
+grep -q "^unfinished: 0.0 min for 0 unit(s) on this machine (" "$work/status.log" ||
+  { tail -3 "$work/status.log"; fail "a finished grid has minutes left"; }
 # the baselines of the experiment that has their presets: their test on the OOD task kept
 for f in maml/seed1/ood_curve.csv cavia/seed1/meta_train.csv pearl/seed1/adaptation.csv \
          varibad/seed1/adaptation.csv varibad/seed1/eval_episodes.csv \
