@@ -107,34 +107,56 @@ class Binary:
         self.kernel = kernel_of(path)
 
 
+def given_commit(path, who=None):
+    """The commit an apb binary made elsewhere says it was built from: APB_COMMIT, PATH.commit,
+    or a name apb-<hex>[-dirty]; a ReproError naming `who` (default: the path) when none says."""
+    commit = os.environ.get("APB_COMMIT")
+    if not commit and os.path.exists(path + ".commit"):
+        with open(path + ".commit") as f:
+            commit = f.read().strip()
+    if not commit:
+        m = re.search(r"apb-([0-9a-f]{7,40})(-dirty)?$", os.path.basename(path))
+        commit = m and m.group(1) + (m.group(2) or "")
+    if not commit:
+        raise ReproError(f"{who or path}: cannot tell which commit it was built from; "
+                         "name it apb-<commit>, write PATH.commit, or set APB_COMMIT")
+    return commit
+
+
+def checkout_commit():
+    """(this checkout's commit, "-dirty" appended while src/ or the build files have changes;
+    those changes as git status lines, empty when clean)."""
+    dirty = git("status", "--porcelain", "--", "src", "CMakeLists.txt", "cmake")
+    return git("rev-parse", "--short=10", "HEAD") + ("-dirty" if dirty else ""), dirty
+
+
+BUILT_APB = os.path.join(ROOT, "build", "src", "tool", "apb")
+
+
+def commit_of(path):
+    """The commit of an apb binary: this checkout's for its own build, else given_commit."""
+    if os.path.exists(BUILT_APB) and os.path.samefile(path, BUILT_APB):
+        return checkout_commit()[0]
+    return given_commit(path)
+
+
 def frozen_binary(work_dir, allow_dirty=False):
-    """APB_BIN if set (its commit from APB_COMMIT, PATH.commit, or a name apb-<hex>); else
-    build this checkout and copy build/src/tool/apb to WORK/bin/apb-<commit>."""
+    """APB_BIN if set (its commit: given_commit); else build this checkout and copy
+    build/src/tool/apb to WORK/bin/apb-<commit>."""
     given = os.environ.get("APB_BIN")
     if given:
         if not os.access(given, os.X_OK):
             raise ReproError(f"APB_BIN={given}: not an executable file")
-        commit = os.environ.get("APB_COMMIT")
-        if not commit and os.path.exists(given + ".commit"):
-            with open(given + ".commit") as f:
-                commit = f.read().strip()
-        if not commit:
-            m = re.search(r"apb-([0-9a-f]{7,40})(-dirty)?$", os.path.basename(given))
-            commit = m and m.group(1) + (m.group(2) or "")
-        if not commit:
-            raise ReproError(f"APB_BIN={given}: cannot tell which commit it was built from; "
-                             "name it apb-<commit>, write PATH.commit, or set APB_COMMIT")
-        return Binary(os.path.abspath(given), commit)
-    dirty = git("status", "--porcelain", "--", "src", "CMakeLists.txt", "cmake")
+        return Binary(os.path.abspath(given), given_commit(given, f"APB_BIN={given}"))
+    commit, dirty = checkout_commit()
     if dirty and not allow_dirty:
         raise ReproError("src/ has uncommitted changes, so no commit describes the binary: "
                          "commit them, pass --allow-dirty, or set APB_BIN\n" + dirty)
-    commit = git("rev-parse", "--short=10", "HEAD") + ("-dirty" if dirty else "")
     frozen = os.path.join(work_dir, "bin", f"apb-{commit}")
     if not os.path.exists(frozen) or dirty:
         subprocess.run([os.path.join(ROOT, "scripts", "build"), "apb"], check=True,
                        stdout=subprocess.DEVNULL)
         os.makedirs(os.path.dirname(frozen), exist_ok=True)
-        shutil.copy2(os.path.join(ROOT, "build", "src", "tool", "apb"), frozen + ".tmp")
+        shutil.copy2(BUILT_APB, frozen + ".tmp")
         os.replace(frozen + ".tmp", frozen)
     return Binary(frozen, commit)

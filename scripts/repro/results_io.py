@@ -183,6 +183,18 @@ class InDistribution:
     returns: np.ndarray     # (tasks x (K + 1)) mean return after k = 0..K test-time steps
 
 
+def test_steps_curve(path):
+    """apb maml's ood_curve.csv per task: (params (tasks,), mean return after k = 0..K
+    test-time steps (tasks x (K + 1)))."""
+    rows = read_rows(path)
+    steps = sorted({int(r["gradient_steps"]) for r in rows})
+    at = [[r for r in rows if int(r["gradient_steps"]) == k] for k in steps]
+    params = [[float(r["param"]) for r in a] for a in at]
+    if not rows or steps != list(range(len(steps))) or any(p != params[0] for p in params):
+        raise ValueError(f"{path}: not the same tasks after every step 0..K")
+    return np.array(params[0]), np.array([[float(r["mean_return"]) for r in a] for a in at]).T
+
+
 def in_distribution(results):
     """The checks `scripts/maml_in_distribution --keep` filed under
     in-distribution/<family>/<variant>/seed<S>/, by family, variant and seed. Their
@@ -194,14 +206,7 @@ def in_distribution(results):
         if not seed:  # a folder being filed (seedS.tmp)
             continue
         family, variant = folder.split(os.sep)[-3:-1]
-        path = os.path.join(folder, "ood_curve.csv")
-        rows = read_rows(path)
-        steps = sorted({int(r["gradient_steps"]) for r in rows})
-        at = [[r for r in rows if int(r["gradient_steps"]) == k] for k in steps]
-        params = [[float(r["param"]) for r in a] for a in at]
-        if not rows or steps != list(range(len(steps))) or any(p != params[0] for p in params):
-            raise ValueError(f"{path}: not the same tasks after every step 0..K")
-        returns = np.array([[float(r["mean_return"]) for r in a] for a in at]).T
+        params, returns = test_steps_curve(os.path.join(folder, "ood_curve.csv"))
         with open(os.path.join(folder, "command.txt")) as f:
             command = f.read().split("\n")
         if "--iterations" in command:
@@ -210,6 +215,6 @@ def in_distribution(results):
             unit = os.path.join(results, family, variant, seed.group(0))
             iterations = (store.read_unit_json(unit).get("iterations")
                           if finished(unit) else None)
-        out.append(InDistribution(family, variant, int(seed.group(1)), iterations,
-                                  np.array(params[0]), returns))
+        out.append(InDistribution(family, variant, int(seed.group(1)), iterations, params,
+                                  returns))
     return sorted(out, key=lambda c: (c.family, c.variant, c.seed))
