@@ -18,6 +18,7 @@ BC_SHORT, BC_LONG = 20, 100
 COLLECT_TRANSITIONS = 1000
 SAC_UPDATES = 30           # Meta-DT's stage 0: lockstep SAC steps after the random ones
 MDT_UPDATES = {"world-model": (50, 150), "train": (20, 60)}  # two runs of each stage
+PEARL_TRAIN_STEPS = (20, 60)  # apb pearl's updates per iteration in its two short runs
 
 
 def path(ctx):
@@ -108,17 +109,46 @@ def missing_baselines(cached, exp, units):
     return list(first.values())
 
 
+def iteration_rates(wall_1, wall_2):
+    """Seconds per iteration and fixed seconds from the walls of 1 and of 2 iterations."""
+    per = max(wall_2 - wall_1, 1e-6)
+    return {"s_per_iteration": per, "s_fixed": max(wall_1 - per, 0.0)}
+
+
+def pearl_rates(wall_1, wall_1_long, wall_2, steps, preset_steps):
+    """apb pearl's rates at its preset's `preset_steps` updates per iteration, from 1 iteration
+    at steps[0] and at steps[1] updates and 2 iterations at steps[0]: the updates' share of an
+    iteration grows with their number, the collection's does not."""
+    per_update = max(wall_1_long - wall_1, 1e-6) / (steps[1] - steps[0])
+    r = iteration_rates(wall_1, wall_2)
+    r["s_per_iteration"] += (preset_steps - steps[0]) * per_update
+    return r
+
+
 def calibrate_baselines(ctx, baseline_units, tmp):
     """Per baseline unit (one per baseline): the wall of one and of two meta-iterations at its
     preset, as seconds per iteration and fixed seconds (start-up, the first collection, apb
-    maml's test on the OOD task)."""
+    maml's test on the OOD task). apb pearl's iteration runs thousands of updates (an hour on a
+    slow CPU), so it runs a few and scales them to its preset's count."""
     out, log = {}, os.path.join(tmp, "baselines.log")
     for unit in baseline_units:
-        walls = [_timed(ctx, commands.baseline(unit, ctx.settings, f"{tmp}/{unit.method}-{n}",
-                                               iterations=n) + ["--checkpoint-every", "0"], log)
-                 for n in (1, 2)]
-        per = max(walls[1] - walls[0], 1e-6)
-        out[unit.method] = {"s_per_iteration": per, "s_fixed": max(walls[0] - per, 0.0)}
+        load = load_average()
+
+        def wall(n, updates=None):
+            extra = ["--set", f"train_steps={updates}"] if updates else []
+            return _timed(ctx, commands.baseline(unit, ctx.settings,
+                                                 f"{tmp}/{unit.method}-{n}-{updates or 0}",
+                                                 iterations=n)
+                          + ["--checkpoint-every", "0", *extra], log)
+        short, long = PEARL_TRAIN_STEPS
+        preset_steps = (int(commands._preset(unit)["train_steps"])
+                        if commands.BASELINES[unit.method][1] == "pearl" else 0)
+        if preset_steps <= long:  # its whole iterations cost no more than the short ones
+            out[unit.method] = iteration_rates(wall(1), wall(2))
+        else:
+            out[unit.method] = pearl_rates(wall(1, short), wall(1, long), wall(2, short),
+                                           PEARL_TRAIN_STEPS, preset_steps)
+        out[unit.method]["load_before"] = load
     return out
 
 
@@ -140,6 +170,7 @@ def calibrate_meta_dt(ctx, data_units, tmp):
     and fixed), and one test episode."""
     out, log = {}, os.path.join(tmp, "meta_dt.log")
     for unit in data_units:
+        load = load_average()
         preset = commands.rel(unit.preset_file)
         c = commands._preset(unit)["collect"]
         _, tasks, _, _, _ = commands.meta_dt_budget(unit)
@@ -171,14 +202,23 @@ def calibrate_meta_dt(ctx, data_units, tmp):
             f"{tmp}/{unit.family}-train-{MDT_UPDATES['train'][1]}/policy.h5", "--world-model", wm,
             "--family", c["family"], "--param", "0.5", "--episodes", "1", "--horizon",
             str(EPISODE_STEPS), "--out", f"{tmp}/{unit.family}-test"], log)}
-        out[unit.family] = r
+        out[unit.family] = r | {"load_before": load}
     return out
+
+
+def calibration_loads(robot):
+    """The 1-minute load averages before each of a robot's calibrations: its kinds of unit,
+    then each baseline and Meta-DT family measured later (older files: one load for them all)."""
+    loads = [robot["load_before"]]
+    for entry in [*robot.get("baselines", {}).values(), *robot.get("meta_dt", {}).values()]:
+        loads.append(entry.get("load_before", robot.get("baselines_load_before")))
+    return [float(l.split()[0]) for l in loads if l]
 
 
 def load_warning(ctx):
     """A line on how loaded the machine was while it calibrated (rates scale with it)."""
     robots = load(ctx)
-    loads = {r: float(v["load_before"].split()[0]) for r, v in robots.items()}
+    loads = {r: max(calibration_loads(v)) for r, v in robots.items()}
     busy = {r: l for r, l in loads.items() if l > os.cpu_count()}
     if not busy:
         return "calibration measured on an unloaded machine" if loads else "no calibration"
@@ -201,7 +241,6 @@ def calibrate(ctx, robots_needed, force=False, units=()):
               f"{exp.robot} (a few iterations or updates each)...", flush=True)
         tmp = tempfile.mkdtemp(prefix=f"apb-calibrate-{exp.robot}-")
         try:
-            cached[exp.robot]["baselines_load_before"] = load_average()
             cached[exp.robot].setdefault("baselines", {}).update(
                 calibrate_baselines(ctx, missing, tmp))
             cached[exp.robot].setdefault("meta_dt", {}).update(calibrate_meta_dt(ctx, data, tmp))

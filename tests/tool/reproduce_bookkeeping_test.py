@@ -205,6 +205,22 @@ class GridTest(unittest.TestCase):
         self.assertEqual(rates.minutes(pearl, table, settings), (60 + 100 * 30) / 60)
         self.assertIsNone(rates.minutes(maml, table, settings))  # not calibrated
 
+    def test_pearl_calibration_scales_its_updates(self):
+        # walls made of 60 s fixed, 20 s of collection per iteration, 1 s per update
+        w = lambda iterations, updates: 60 + iterations * (20 + updates)
+        self.assertEqual(rates.pearl_rates(w(1, 20), w(1, 60), w(2, 20), (20, 60), 2000),
+                         {"s_per_iteration": 2020.0, "s_fixed": 60.0})
+        self.assertEqual(rates.iteration_rates(100.0, 140.0),
+                         {"s_per_iteration": 40.0, "s_fixed": 60.0})
+        self.assertAlmostEqual(rates.iteration_rates(100.0, 90.0)["s_fixed"], 100.0, places=4)  # noise
+
+    def test_calibration_loads_are_each_measurements(self):
+        robot = {"load_before": "0.5 1 1", "baselines_load_before": "1.5 1 1",
+                 "baselines": {"maml": {}, "pearl": {"load_before": "3.25 2 2"}},
+                 "meta_dt": {"cheetah-vel": {"load_before": "0.75 1 1"}}}
+        self.assertEqual(rates.calibration_loads(robot), [0.5, 1.5, 3.25, 0.75])
+        self.assertEqual(rates.calibration_loads({"load_before": "2 2 2"}), [2.0])
+
     def test_varibad_budget_counts_meta_episodes(self):
         _, settings, units = grid.build("paper")
         varibad = by_id_of(units)["cheetah-dir/varibad/seed2"]
