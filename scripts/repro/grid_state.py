@@ -141,8 +141,24 @@ def observed_minutes(ctx, units, states):
     return {k: float(np.median(v)) for k, v in walls.items()}
 
 
+UNFINISHED = ("missing", "partial", "running", "blocked", "datasets gone")
+
+
+def running_state(ctx, unit, state, since):
+    """`state` of a unit that a run is running now: where its log says it is (its estimate
+    counts from there; a Meta-DT unit's, from its stages) and the checkpoint a stop would
+    resume from."""
+    work = ctx.work_dir(unit)
+    at, saved = store.logged_progress(work), store.checkpoint_step(work)
+    where = f"step {at[0]} of {at[1]} ({at[0] / at[1]:.0%})" if at else "starting"
+    kept = f"its checkpoint at step {saved}" if saved is not None else "no checkpoint yet"
+    progress = at[0] / at[1] if at and unit.kind != "meta-dt" else state.progress
+    return dataclasses.replace(state, state="running", progress=progress,
+                               detail=f"since {since}: {where}, {kept}")
+
+
 def remaining_minutes(unit, state, rate_table, settings, observed=None):
-    if state.state not in ("missing", "partial", "blocked", "datasets gone"):
+    if state.state not in UNFINISHED:
         return None
     if unit.kind == "meta-dt":  # what is left of its stages (those of its seed may be done)
         return rates.minutes(unit, rate_table, settings, state.stages)

@@ -5,7 +5,10 @@ finished unit. `classify` tells done / partial / missing / stale from the files 
 import dataclasses
 import json
 import os
+import re
 import shutil
+
+import h5py
 
 from .machine import ReproError, sha256
 
@@ -93,16 +96,50 @@ def leftovers(folder):
             if e.startswith(f".{name}.tmp-")]
 
 
-def work_progress(work):
-    """Fraction of a work dir's run done, from its curve.csv and config.toml (0 if unknown)."""
+def checkpoint_step(work):
+    """The step a resumed run of the work dir continues from, its checkpoint's (None: none)."""
+    path = os.path.join(work, "checkpoint.h5")
+    if not os.path.exists(path):
+        return None
     try:
-        with open(os.path.join(work, "curve.csv")) as f:
-            last = f.readlines()[-1].split(",")[0]
+        with h5py.File(path, "r") as f:
+            return int(f["loop/step"][0])
+    except (OSError, KeyError, ValueError, IndexError, TypeError):
+        return None
+
+
+PROGRESS_LINE = re.compile(r"^(\d+)/(\d+) \(")  # apb's progress lines: "3200/40000 (  8%) ..."
+
+
+def logged_progress(work, tail=1 << 16):
+    """(done, total) of the last progress line in the run's log, WORK.log (None: none yet)."""
+    try:
+        with open(work + ".log", "rb") as f:
+            f.seek(max(os.fstat(f.fileno()).st_size - tail, 0))
+            lines = f.read().decode(errors="replace").splitlines()
+    except OSError:
+        return None
+    for line in reversed(lines):
+        m = PROGRESS_LINE.match(line)
+        if m and int(m.group(2)) > 0:
+            return int(m.group(1)), int(m.group(2))
+    return None
+
+
+def work_progress(work):
+    """Fraction of a work dir's run done, from its curve.csv or its checkpoint (a resume starts
+    there) over config.toml's steps (0 if unknown)."""
+    try:
         with open(os.path.join(work, "config.toml")) as f:
             steps = next(int(l.split("=")[1]) for l in f if l.startswith("steps ="))
-        return min(1.0, int(last) / steps)
     except (OSError, IndexError, ValueError, StopIteration):
         return 0.0
+    try:
+        with open(os.path.join(work, "curve.csv")) as f:
+            last = int(f.readlines()[-1].split(",")[0])
+    except (OSError, IndexError, ValueError):
+        last = 0
+    return min(1.0, max(last, checkpoint_step(work) or 0) / steps)
 
 
 def classify(results_dir, work_dir, check=None, progress=work_progress):

@@ -16,7 +16,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
                                 "scripts"))
 from repro import (backbones, commands, grid, grid_state, machine, meta_dt, rates,  # noqa: E402
-                   report, results_io, runner, stats, store)
+                   report, results_io, run_lock, runner, stats, store)
 
 
 def finished_unit(folder, record=None):
@@ -76,6 +76,55 @@ class StoreTest(unittest.TestCase):
         s = self.state()
         self.assertEqual((s.state, s.progress), ("partial", 0.25))
         self.assertIn("25% done", s.detail)
+
+    def write_checkpoint(self, step):
+        with h5py.File(os.path.join(self.work, "checkpoint.h5"), "w") as f:
+            f["loop/step"] = np.array([step], dtype=np.int64)
+
+    def test_a_checkpoint_past_the_curve_is_where_a_resume_starts(self):
+        self.test_work_dir_is_partial_with_its_progress()
+        self.write_checkpoint(4000)
+        self.assertEqual(self.state().progress, 0.5)
+        self.write_checkpoint(1000)  # the curve's last point is further on
+        self.assertEqual(self.state().progress, 0.25)
+        with open(os.path.join(self.work, "checkpoint.h5"), "wb") as f:
+            f.write(b"not hdf5")  # unreadable: the curve alone
+        self.assertEqual(self.state().progress, 0.25)
+
+    def test_a_running_unit_is_where_its_log_says(self):
+        self.test_work_dir_is_partial_with_its_progress()
+        with open(self.work + ".log", "w") as f:
+            f.write("# apb maml ...\n400/8000 (  5%)  1m elapsed\n6000/8000 ( 75%)  9m elapsed\n"
+                    "final evaluation at step 8000\n")
+        self.assertEqual(store.logged_progress(self.work), (6000, 8000))
+        ctx = runner.Context([], None, self.tmp.name, os.path.join(self.tmp.name, "work"), "")
+        unit = type("Unit", (), {"kind": "baseline", "id": "e/apb-param/seed1"})()
+        s = grid_state.running_state(ctx, unit, self.state(), "2026-12-18T06:26:06Z")
+        self.assertEqual((s.state, s.progress), ("running", 0.75))
+        self.assertEqual(s.detail, "since 2026-12-18T06:26:06Z: step 6000 of 8000 (75%), "
+                                   "no checkpoint yet")
+        self.write_checkpoint(4000)
+        self.assertIn("its checkpoint at step 4000",
+                      grid_state.running_state(ctx, unit, self.state(), "t").detail)
+        os.remove(self.work + ".log")
+        s = grid_state.running_state(ctx, unit, self.state(), "t")
+        self.assertEqual((s.progress, s.detail), (0.5, "since t: starting, its checkpoint at step 4000"))
+
+    def test_the_lock_names_the_unit_its_run_is_running(self):
+        work = self.tmp.name
+        self.assertIsNone(run_lock.running(work))  # no lock file: no run
+        fd = run_lock.take(work)
+        self.assertEqual(run_lock.running(work), ("", ""))  # held, no unit started yet
+        with self.assertRaisesRegex(machine.ReproError, "holds .*/lock"):
+            run_lock.take(work)
+        run_lock.mark(fd, "cheetah-vel/maml/seed2")
+        run_lock.mark(fd, "a/b/c")  # the next unit replaces the last one whole
+        unit, since = run_lock.running(work)
+        self.assertEqual(unit, "a/b/c")
+        self.assertRegex(since, r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ$")
+        os.close(fd)  # the run ended
+        self.assertIsNone(run_lock.running(work))
+        os.close(run_lock.take(work))  # and a new one may take it
 
     def test_interrupted_write_is_partial(self):
         os.makedirs(os.path.join(os.path.dirname(self.results), ".seed1.tmp-123"))

@@ -76,13 +76,18 @@ echo "reproduce_test: apb adapt refuses a backbone of another preset unless --an
 "${repro[@]}" run --minutes 5 --only test-cheetah-dir/apb-action/seed1 > "$work/one.log"
 [[ "$(state_of test-cheetah-dir/apb-action/seed1)" == done ]] || fail "--only UNIT did not run it"
 
-kill_unit() {  # kill_unit UNIT FILE LOG: runs UNIT, SIGKILLs it and its apb once FILE exists
+kill_unit() {  # kill_unit UNIT FILE LOG [STATUS]: runs UNIT, SIGKILLs it and its apb once FILE
+  # exists (stopped first, while `status` writes STATUS, if given)
   setsid "${repro[@]}" run --minutes 5 --only "$1" > "$3" 2>&1 &
   local pid=$!
   for _ in $(seq 1000); do
     [[ -f "$2" ]] && break
     sleep 0.01
   done
+  if [[ -n "${4:-}" ]]; then
+    kill -STOP -- "-$pid" 2>/dev/null || true
+    "${repro[@]}" status --only "$1" --no-calibrate > "$4"
+  fi
   kill -KILL -- "-$pid" 2>/dev/null || true
   wait "$pid" 2>/dev/null || true
   [[ -f "$2" ]] || { cat "$3"; fail "no $2 was written for $1"; }
@@ -90,8 +95,10 @@ kill_unit() {  # kill_unit UNIT FILE LOG: runs UNIT, SIGKILLs it and its apb onc
 
 # 2. SIGKILL mid-run: partial, then resumed to the uninterrupted curve
 unit=test-cheetah-vel/scratch-param/seed1
-kill_unit "$unit" "$work/runs/$unit/checkpoint.h5" "$work/killed.log"
+kill_unit "$unit" "$work/runs/$unit/checkpoint.h5" "$work/killed.log" "$work/running.log"
 [[ -f "$work/results/$unit/done" ]] && fail "the unit finished before it could be killed"
+grep -Eq "$unit +running .* since [0-9T:-]+Z: (step [0-9]+ of [0-9]+ \([0-9]+%\)|starting), its checkpoint at step [0-9]+" \
+  "$work/running.log" || { cat "$work/running.log"; fail "status does not show the running unit"; }
 [[ "$(state_of "$unit")" == partial ]] || fail "a killed unit is not reported partial"
 "${repro[@]}" run --minutes 5 --only "$unit" > "$work/resumed.log"
 grep -q "resuming from" "$work/resumed.log" || fail "the killed unit was not resumed"
