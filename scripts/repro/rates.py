@@ -128,8 +128,8 @@ def pearl_rates(wall_1, wall_1_long, wall_2, steps, preset_steps):
 def calibrate_baselines(ctx, baseline_units, tmp):
     """Per baseline unit (one per baseline): the wall of one and of two meta-iterations at its
     preset, as seconds per iteration and fixed seconds (start-up, the first collection, apb
-    maml's test on the OOD task). apb pearl's iteration runs thousands of updates (an hour on a
-    slow CPU), so it runs a few and scales them to its preset's count."""
+    maml's test on the OOD task). An apb pearl iteration runs thousands of updates (a quarter
+    of an hour on a slow CPU), so it runs a few and scales them to its preset's count."""
     out, log = {}, os.path.join(tmp, "baselines.log")
     for unit in baseline_units:
         load = load_average()
