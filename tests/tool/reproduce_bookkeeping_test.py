@@ -8,6 +8,7 @@ import math
 import os
 import sys
 import tempfile
+import types
 import unittest
 
 import h5py
@@ -98,7 +99,7 @@ class StoreTest(unittest.TestCase):
                     "final evaluation at step 8000\n")
         self.assertEqual(store.logged_progress(self.work), (6000, 8000))
         ctx = runner.Context([], None, self.tmp.name, os.path.join(self.tmp.name, "work"), "")
-        unit = type("Unit", (), {"kind": "baseline", "id": "e/apb-param/seed1"})()
+        unit = types.SimpleNamespace(kind="baseline", id="e/apb-param/seed1")
         s = grid_state.running_state(ctx, unit, self.state(), "2026-12-18T06:26:06Z")
         self.assertEqual((s.state, s.progress), ("running", 0.75))
         self.assertEqual(s.detail, "since 2026-12-18T06:26:06Z: step 6000 of 8000 (75%), "
