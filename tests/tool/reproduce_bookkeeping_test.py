@@ -6,8 +6,11 @@ intervals against hand computation, the bootstrap deterministic)."""
 import json
 import math
 import os
+import signal
+import subprocess
 import sys
 import tempfile
+import time
 import types
 import unittest
 
@@ -312,6 +315,80 @@ class ResumeTest(unittest.TestCase):
                 self.assertEqual(runner.same_run(work, args, "b x"), same, lines)
             self.assertFalse(runner.same_run(work, args, "another binary"))
 
+
+
+FAKE_APB = """#!/usr/bin/python3
+import os, sys, time
+autogroup = open("/proc/self/autogroup").read().split() if os.path.exists("/proc/self/autogroup") else []
+print(os.getpid(), os.getsid(0), os.nice(0), " ".join(autogroup), flush=True)
+time.sleep(float(sys.argv[1]))
+"""
+
+
+def alive(pid):
+    """Whether `pid` runs (a zombie that no one has reaped yet counts as dead)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+class RunApbTest(unittest.TestCase):
+    """apb runs in a session of its own at the grid's niceness, and dies with its parent."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.fake = os.path.join(self.tmp.name, "apb")
+        with open(self.fake, "w") as f:
+            f.write(FAKE_APB)
+        os.chmod(self.fake, 0o755)
+        self.log = os.path.join(self.tmp.name, "log")
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def test_own_session_and_niceness(self):
+        ctx = types.SimpleNamespace(binary=types.SimpleNamespace(path=self.fake), nice=7,
+                                    lock_fd=None)
+        rc, _ = runner.run_apb(ctx, ["0"], self.log)
+        self.assertEqual(rc, 0)
+        with open(self.log) as f:
+            pid, sid, nice, *autogroup = f.read().splitlines()[-1].split()
+        self.assertEqual(sid, pid)  # a session leader: an autogroup of its own
+        self.assertNotEqual(sid, str(os.getsid(0)))
+        self.assertEqual(int(nice), os.nice(0) + 7)
+        if autogroup and os.access("/proc/self/autogroup", os.W_OK):  # where the kernel has
+            self.assertEqual(autogroup[1:], ["nice", "7"])  # them: "/autogroup-N nice K"
+
+    def log_lines(self):
+        if not os.path.exists(self.log):
+            return []
+        with open(self.log) as f:
+            return f.read().splitlines()
+
+    def test_dies_with_its_parent(self):
+        parent = subprocess.Popen(
+            [sys.executable, "-c",
+             "import sys, types; sys.path.insert(0, sys.argv[1]); from repro import runner; "
+             "ctx = types.SimpleNamespace(binary=types.SimpleNamespace(path=sys.argv[2]), "
+             "nice=1, lock_fd=None); runner.run_apb(ctx, ['60'], sys.argv[3])",
+             os.path.join(grid.ROOT, "scripts"), self.fake, self.log])
+        for _ in range(1000):  # up to 10 s for the fake apb to report
+            if len(self.log_lines()) == 2:
+                break
+            time.sleep(0.01)
+        self.assertEqual(len(self.log_lines()), 2, "the fake apb did not start")
+        child = int(self.log_lines()[1].split()[0])
+        parent.kill()
+        parent.wait()
+        for _ in range(500):
+            if not alive(child):
+                break
+            time.sleep(0.01)
+        else:
+            os.kill(child, signal.SIGKILL)
+            self.fail("apb outlived its killed parent")
 
 class MetaDtStateTest(unittest.TestCase):
     """The states of Meta-DT's units from fake files: a data unit whose datasets are gone, the

@@ -84,12 +84,18 @@ kill_unit() {  # kill_unit UNIT FILE LOG [STATUS]: runs UNIT, SIGKILLs it and it
     [[ -f "$2" ]] && break
     sleep 0.01
   done
+  local child  # apb, in a session of its own (runner.run_apb), so not in the run's group
+  child="$(pgrep -P "$pid" || true)"
   if [[ -n "${4:-}" ]]; then
-    kill -STOP -- "-$pid" 2>/dev/null || true
+    kill -STOP -- "-$pid" $child 2>/dev/null || true
     "${repro[@]}" status --only "$1" --no-calibrate > "$4"
   fi
-  kill -KILL -- "-$pid" 2>/dev/null || true
+  kill -KILL -- "-$pid" $child 2>/dev/null || true
   wait "$pid" 2>/dev/null || true
+  for _ in $(seq 500); do  # up to 5 s for apb to end and free the lock (a zombie has freed it)
+    [[ -n "$child" && "$(cut -d' ' -f3 "/proc/$child/stat" 2>/dev/null)" =~ ^[^Z]$ ]] || break
+    sleep 0.01
+  done
   [[ -f "$2" ]] || { cat "$3"; fail "no $2 was written for $1"; }
 }
 
