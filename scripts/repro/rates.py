@@ -224,13 +224,36 @@ def load_warning(ctx):
         return "calibration measured on an unloaded machine" if loads else "no calibration"
     return (f"calibration measured under load ({', '.join(f'{r} {l:g}' for r, l in busy.items())}"
             f" on {os.cpu_count()} cores): those minutes are pessimistic; on a quiet machine run "
-            "`scripts/reproduce calibrate --force`")
+            "`scripts/reproduce calibrate --force` (`--redo KIND`: one baseline again)")
 
 
-def calibrate(ctx, robots_needed, force=False, units=()):
+def check_kinds(kinds, units):
+    """Refuses a kind to calibrate again that none of `units` is: baselines go by method,
+    Meta-DT data units by family."""
+    known = sorted({u.method for u in units if u.kind == "baseline"}
+                   | {u.family for u in units if u.kind == "meta-dt-data"})
+    unknown = [k for k in kinds if k not in known]
+    if unknown:
+        raise ReproError(f"--redo {','.join(unknown)}: not a calibrated kind of unit (the "
+                         f"grid's: {', '.join(known)})")
+
+
+def forget(cached, kinds, units):
+    """Drops the rates of `kinds` from every robot of `cached`, so that they are measured
+    again."""
+    check_kinds(kinds, units)
+    for robot in cached.values():
+        for k in kinds:
+            robot.get("baselines", {}).pop(k, None)
+            robot.get("meta_dt", {}).pop(k, None)
+
+
+def calibrate(ctx, robots_needed, force=False, units=(), redo=()):
     """Measures the robots not cached yet (all of `robots_needed` with force), and the
-    baselines of `units` on robots whose calibration lacks them; returns all."""
+    baselines of `units` on robots whose calibration lacks them or names them in `redo`;
+    returns all."""
     cached = {} if force else load(ctx)
+    forget(cached, redo, units)
     todo = [e for e in robots_needed if e.robot not in cached]
     baseline_todo = [e for e in robots_needed if e not in todo and (
         missing_baselines(cached, e, units) or missing_meta_dt(cached, e, units))]

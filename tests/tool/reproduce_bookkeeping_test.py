@@ -267,6 +267,17 @@ class GridTest(unittest.TestCase):
                          {"s_per_iteration": 40.0, "s_fixed": 60.0})
         self.assertAlmostEqual(rates.iteration_rates(100.0, 90.0)["s_fixed"], 100.0, places=4)  # noise
 
+    def test_redo_forgets_the_named_kinds_only(self):
+        _, _, units = grid.build("paper")
+        cached = {"cheetah": {"meta": {"updates_per_s": 1.0},
+                              "baselines": {"maml": {"s_per_iteration": 122.0}, "anil": {}},
+                              "meta_dt": {"cheetah-vel": {}}}}
+        rates.forget(cached, ["maml", "cheetah-vel"], units)
+        self.assertEqual(cached, {"cheetah": {"meta": {"updates_per_s": 1.0},
+                                              "baselines": {"anil": {}}, "meta_dt": {}}})
+        with self.assertRaisesRegex(machine.ReproError, r"--redo mamll: not a calibrated kind.*maml"):
+            rates.forget(cached, ["mamll"], units)
+
     def test_calibration_loads_are_each_measurements(self):
         robot = {"load_before": "0.5 1 1", "baselines_load_before": "1.5 1 1",
                  "baselines": {"maml": {}, "pearl": {"load_before": "3.25 2 2"}},
