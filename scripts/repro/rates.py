@@ -248,12 +248,22 @@ def forget(cached, kinds, units):
             robot.get("meta_dt", {}).pop(k, None)
 
 
+def redo_only(cached, robots_needed, units, kinds):
+    """`robots_needed` and `units` cut to the calibrated robots' units of `kinds`, whose rates
+    are dropped from `cached`: a redo measures nothing else that is missing."""
+    forget(cached, kinds, units)
+    units = [u for u in units if (u.kind == "baseline" and u.method in kinds)
+             or (u.kind == "meta-dt-data" and u.family in kinds)]
+    return [e for e in robots_needed if e.robot in cached], units
+
+
 def calibrate(ctx, robots_needed, force=False, units=(), redo=()):
     """Measures the robots not cached yet (all of `robots_needed` with force), and the
-    baselines of `units` on robots whose calibration lacks them or names them in `redo`;
-    returns all."""
+    baselines of `units` on robots whose calibration lacks them; with `redo`, only those
+    kinds, again; returns all."""
     cached = {} if force else load(ctx)
-    forget(cached, redo, units)
+    if redo:
+        robots_needed, units = redo_only(cached, robots_needed, units, redo)
     todo = [e for e in robots_needed if e.robot not in cached]
     baseline_todo = [e for e in robots_needed if e not in todo and (
         missing_baselines(cached, e, units) or missing_meta_dt(cached, e, units))]

@@ -278,6 +278,17 @@ class GridTest(unittest.TestCase):
         with self.assertRaisesRegex(machine.ReproError, r"--redo mamll: not a calibrated kind.*maml"):
             rates.forget(cached, ["mamll"], units)
 
+    def test_redo_measures_nothing_else(self):
+        experiments, _, units = grid.build("paper")
+        cached = {"cheetah": {"baselines": {"maml": {}, "anil": {}}}}  # the ant never measured
+        robots, redo = rates.redo_only(cached, experiments, units, ["maml"])
+        self.assertEqual({e.robot for e in robots}, {"cheetah"})
+        self.assertEqual({(u.kind, u.method) for u in redo}, {("baseline", "maml")})
+        self.assertEqual(cached, {"cheetah": {"baselines": {"anil": {}}}})
+        # what calibrate then finds missing: MAML's units on the cheetah, not PEARL's or VariBAD's
+        self.assertEqual({u.method for e in robots for u in rates.missing_baselines(cached, e, redo)},
+                         {"maml"})
+
     def test_calibration_loads_are_each_measurements(self):
         robot = {"load_before": "0.5 1 1", "baselines_load_before": "1.5 1 1",
                  "baselines": {"maml": {}, "pearl": {"load_before": "3.25 2 2"}},
