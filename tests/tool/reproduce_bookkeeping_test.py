@@ -338,10 +338,10 @@ class ResumeTest(unittest.TestCase):
             self.assertFalse(runner.same_run(work, args, "another binary"))
 
 
-
 FAKE_APB = """#!/usr/bin/python3
 import os, sys, time
-autogroup = open("/proc/self/autogroup").read().split() if os.path.exists("/proc/self/autogroup") else []
+group = "/proc/self/autogroup"
+autogroup = open(group).read().split() if os.path.exists(group) else []
 print(os.getpid(), os.getsid(0), os.nice(0), " ".join(autogroup), flush=True)
 time.sleep(float(sys.argv[1]))
 """
@@ -411,6 +411,7 @@ class RunApbTest(unittest.TestCase):
         else:
             os.kill(child, signal.SIGKILL)
             self.fail("apb outlived its killed parent")
+
 
 class MetaDtStateTest(unittest.TestCase):
     """The states of Meta-DT's units from fake files: a data unit whose datasets are gone, the
