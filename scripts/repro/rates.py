@@ -227,11 +227,17 @@ def load_warning(ctx):
             "`scripts/reproduce calibrate --force` (`--redo KIND`: one baseline again)")
 
 
+def calibrated_kind(unit):
+    """The key of `unit`'s own rates in a robot's calibration: a baseline's method, a Meta-DT
+    data unit's family; None for the kinds the robot's entry covers as a whole."""
+    if unit.kind == "baseline":
+        return unit.method
+    return unit.family if unit.kind == "meta-dt-data" else None
+
+
 def check_kinds(kinds, units):
-    """Refuses a kind to calibrate again that none of `units` is: baselines go by method,
-    Meta-DT data units by family."""
-    known = sorted({u.method for u in units if u.kind == "baseline"}
-                   | {u.family for u in units if u.kind == "meta-dt-data"})
+    """Refuses a kind to calibrate again that none of `units` is."""
+    known = sorted({calibrated_kind(u) for u in units} - {None})
     unknown = [k for k in kinds if k not in known]
     if unknown:
         raise ReproError(f"--redo {','.join(unknown)}: not a calibrated kind of unit (the "
@@ -252,8 +258,7 @@ def redo_only(cached, robots_needed, units, kinds):
     """`robots_needed` and `units` cut to the calibrated robots' units of `kinds`, whose rates
     are dropped from `cached`: a redo measures nothing else that is missing."""
     forget(cached, kinds, units)
-    units = [u for u in units if (u.kind == "baseline" and u.method in kinds)
-             or (u.kind == "meta-dt-data" and u.family in kinds)]
+    units = [u for u in units if calibrated_kind(u) in kinds]
     return [e for e in robots_needed if e.robot in cached], units
 
 
