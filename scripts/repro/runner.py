@@ -1,7 +1,6 @@
 """Runs one unit with the frozen apb binary in its work dir (WORK/<unit id>), resuming a
 checkpointed run, redoing one that cannot resume, and writes the finished unit into results/
 (and its backbone or expert into data/backbones/) only when the run completed."""
-import ctypes
 import datetime
 import json
 import os
@@ -14,7 +13,7 @@ import time
 
 import h5py
 
-from . import backbones, commands, store
+from . import backbones, commands, lowered, store
 from .machine import ROOT, ReproError, cpu_model, gemm_kernel, load_average, sha256
 
 FINISHED = "finished.json"  # written into the work dir once its apb run(s) exited cleanly
@@ -56,42 +55,19 @@ def _forward(signum, frame):
     raise KeyboardInterrupt(f"signal {signum}")
 
 
-PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
-_libc = ctypes.CDLL(None, use_errno=True)  # loaded before any fork: the child only calls it
-
-
-def _lowered(nice, parent):
-    """The apb child's setup, run between fork and exec in its own session: the kernel's
-    autogroup scheduling shares the CPU between sessions first, so `nice` inside one session
-    would not yield to a build started from another. The session's own autogroup takes the
-    niceness instead. The child dies with its parent (SIGKILL), as when it shared its group."""
-    _libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    if os.getppid() != parent:  # the parent died before the prctl
-        os._exit(1)
-    try:
-        with open("/proc/self/autogroup", "w") as f:
-            f.write(str(nice))
-    except OSError:
-        pass  # a kernel without autogroups: nice alone orders the CPU
-    os.nice(nice)
-
-
 def run_apb(ctx, args, log_path):
     """Runs `apb ARGS` at nice, logging to `log_path`; returns (exit code, wall seconds)."""
     global _child
     env = dict(os.environ, APB_DATA=os.path.join(ROOT, "data"))
     cmd = [ctx.binary.path, *args]
-    parent = os.getpid()
     start = time.monotonic()
     with open(log_path, "a") as log:
         log.write(f"# {utc_now()} {shell_line(['apb', *args])}\n")
         log.flush()
         fds = (ctx.lock_fd,) if ctx.lock_fd is not None else ()
-        _child = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                  pass_fds=fds, start_new_session=True,
-                                  preexec_fn=lambda: _lowered(ctx.nice, parent))
-        old = {s: signal.signal(s, _forward)
-               for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+        _child = lowered.start(cmd, ctx.nice, cwd=ROOT, env=env, stdout=log,
+                               stderr=subprocess.STDOUT, pass_fds=fds)
+        old = {s: signal.signal(s, _forward) for s in lowered.FORWARDED}
         try:
             rc = _child.wait()
         finally:

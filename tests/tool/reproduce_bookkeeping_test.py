@@ -344,6 +344,7 @@ group = "/proc/self/autogroup"
 autogroup = open(group).read().split() if os.path.exists(group) else []
 print(os.getpid(), os.getsid(0), os.nice(0), " ".join(autogroup), flush=True)
 time.sleep(float(sys.argv[1]))
+sys.exit(int(sys.argv[2]) if len(sys.argv) > 2 else 0)
 """
 
 
@@ -356,8 +357,9 @@ def alive(pid):
         return False
 
 
-class RunApbTest(unittest.TestCase):
-    """apb runs in a session of its own at the grid's niceness, and dies with its parent."""
+class FakeApbCase(unittest.TestCase):
+    """A fake apb that prints its pid, session, niceness and autogroup, sleeps ARGV[1] seconds
+    and exits with ARGV[2]."""
 
     def setUp(self):
         self.tmp = tempfile.TemporaryDirectory()
@@ -369,6 +371,10 @@ class RunApbTest(unittest.TestCase):
 
     def tearDown(self):
         self.tmp.cleanup()
+
+
+class RunApbTest(FakeApbCase):
+    """apb runs in a session of its own at the grid's niceness, and dies with its parent."""
 
     def test_own_session_and_niceness(self):
         ctx = types.SimpleNamespace(binary=types.SimpleNamespace(path=self.fake), nice=7,
@@ -411,6 +417,47 @@ class RunApbTest(unittest.TestCase):
         else:
             os.kill(child, signal.SIGKILL)
             self.fail("apb outlived its killed parent")
+
+
+class LoweredCommandTest(FakeApbCase):
+    """`python3 -m repro.lowered NICE CMD` (scripts/maml_in_distribution's apb): CMD in a
+    session of its own at NICE, its exit status passed on, TERM forwarded to it."""
+
+    def lowered(self, *args):
+        env = dict(os.environ, PYTHONPATH=os.path.join(grid.ROOT, "scripts"))
+        return subprocess.Popen([sys.executable, "-m", "repro.lowered", *args], env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def test_session_niceness_and_status(self):
+        p = self.lowered("4", self.fake, "0", "3")
+        out, _ = p.communicate(timeout=30)
+        self.assertEqual(p.returncode, 3)
+        pid, sid, nice, *autogroup = out.split()
+        self.assertEqual(sid, pid)
+        self.assertEqual(int(nice), os.nice(0) + 4)
+        if autogroup and os.access("/proc/self/autogroup", os.W_OK):
+            self.assertEqual(autogroup[1:], ["nice", "4"])
+
+    def test_term_reaches_the_command(self):
+        p = self.lowered("0", self.fake, "60")
+        child = int(p.stdout.readline().split()[0])
+        p.terminate()
+        p.communicate(timeout=30)
+        self.assertEqual(p.returncode, 128 + signal.SIGTERM)
+        for _ in range(500):
+            if not alive(child):
+                break
+            time.sleep(0.01)
+        else:
+            os.kill(child, signal.SIGKILL)
+            self.fail("the command outlived the TERM sent to its launcher")
+
+    def test_bad_arguments(self):
+        for args in (("x", self.fake), ("3",), ("3", os.path.join(self.tmp.name, "none"))):
+            p = self.lowered(*args)
+            _, err = p.communicate(timeout=30)
+            self.assertNotEqual(p.returncode, 0, args)
+            self.assertTrue(err.strip(), args)
 
 
 class MetaDtStateTest(unittest.TestCase):
