@@ -372,6 +372,15 @@ class FakeApbCase(unittest.TestCase):
     def tearDown(self):
         self.tmp.cleanup()
 
+    def assert_ends(self, pid, message):
+        """Fails (and kills `pid`) unless it ends within 5 s."""
+        for _ in range(500):
+            if not alive(pid):
+                return
+            time.sleep(0.01)
+        os.kill(pid, signal.SIGKILL)
+        self.fail(message)
+
 
 class RunApbTest(FakeApbCase):
     """apb runs in a session of its own at the grid's niceness, and dies with its parent."""
@@ -410,13 +419,7 @@ class RunApbTest(FakeApbCase):
         child = int(self.log_lines()[1].split()[0])
         parent.kill()
         parent.wait()
-        for _ in range(500):
-            if not alive(child):
-                break
-            time.sleep(0.01)
-        else:
-            os.kill(child, signal.SIGKILL)
-            self.fail("apb outlived its killed parent")
+        self.assert_ends(child, "apb outlived its killed parent")
 
 
 class LoweredCommandTest(FakeApbCase):
@@ -444,13 +447,7 @@ class LoweredCommandTest(FakeApbCase):
         p.terminate()
         p.communicate(timeout=30)
         self.assertEqual(p.returncode, 128 + signal.SIGTERM)
-        for _ in range(500):
-            if not alive(child):
-                break
-            time.sleep(0.01)
-        else:
-            os.kill(child, signal.SIGKILL)
-            self.fail("the command outlived the TERM sent to its launcher")
+        self.assert_ends(child, "the command outlived the TERM sent to its launcher")
 
     def test_bad_arguments(self):
         for args in (("x", self.fake), ("3",), ("3", os.path.join(self.tmp.name, "none"))):
