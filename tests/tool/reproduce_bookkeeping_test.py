@@ -13,14 +13,15 @@ import tempfile
 import time
 import types
 import unittest
+import unittest.mock
 
 import h5py
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
                                 "scripts"))
-from repro import (backbones, commands, grid, grid_state, machine, meta_dt, rates,  # noqa: E402
-                   report, results_io, run_lock, runner, stats, store)
+from repro import (backbones, commands, committer, grid, grid_state, machine,  # noqa: E402
+                   meta_dt, rates, report, results_io, run_lock, runner, stats, store)
 
 
 def finished_unit(folder, record=None):
@@ -736,6 +737,78 @@ class CpuModelTest(unittest.TestCase):
         self.assertEqual(self.name("cpu family\t: 6\nmodel\t: 85\n"), "family 6, model 85")
         self.assertEqual(self.name("flags\t: fpu\n"), "unknown")
         self.assertEqual(self.name("model name\t:\nmodel\t: 7\n"), "model 7")
+
+
+GIT_ENV = {"GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@example.org",
+           "GIT_COMMITTER_NAME": "t", "GIT_COMMITTER_EMAIL": "t@example.org"}
+
+
+class CommitterTest(unittest.TestCase):
+    """run --commit's git: the unit's paths alone, removals too, a held index waited for."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.repo = os.path.join(self.tmp.name, "repo")
+        self.env = unittest.mock.patch.dict(os.environ, GIT_ENV)
+        self.env.start()
+        self.git("init", "-q", self.repo)
+        self.write("results/a/curve.csv", "1\n")
+        self.write("results/a/old.csv", "x\n")
+        self.write("other.txt", "staged\n")
+        self.git("-C", self.repo, "add", "results", "other.txt")
+        self.git("-C", self.repo, "commit", "-q", "-m", "first", "--", "results")
+
+    def tearDown(self):
+        self.env.stop()
+        self.tmp.cleanup()
+
+    def git(self, *args):
+        return subprocess.run(["git", *args], check=True, capture_output=True,
+                              text=True).stdout
+
+    def write(self, rel, text):
+        path = os.path.join(self.repo, rel)
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        with open(path, "w") as f:
+            f.write(text)
+
+    def test_the_paths_alone(self):
+        self.write("results/a/curve.csv", "2\n")
+        os.remove(os.path.join(self.repo, "results/a/old.csv"))
+        self.write("results/b/curve.csv", "3\n")
+        self.write("results/c/curve.csv", "4\n")  # another unit's: not committed
+        paths = [os.path.join(self.repo, "results", u) for u in ("a", "b")]
+        missing = os.path.join(self.repo, "results/calibration/none.json")  # none yet: skipped
+        self.assertIsNone(committer.commit(self.repo, paths + [missing], "results: a"))
+        head = self.git("-C", self.repo, "show", "--name-status", "--format=%s", "HEAD").split()
+        self.assertEqual(head, ["results:", "a", "M", "results/a/curve.csv", "D",
+                                "results/a/old.csv", "A", "results/b/curve.csv"])
+        self.assertEqual(self.git("-C", self.repo, "diff", "--cached", "--name-only"),
+                         "other.txt\n")  # what the user staged stays staged
+        self.assertIsNone(committer.commit(self.repo, paths, "again"))  # nothing new
+        self.assertEqual(self.git("-C", self.repo, "log", "-1", "--format=%s"), "results: a\n")
+
+    def test_a_held_index(self):
+        self.write("results/a/curve.csv", "2\n")
+        lock = os.path.join(self.repo, ".git", committer.LOCKED)
+        open(lock, "w").close()
+        path = [os.path.join(self.repo, "results", "a")]
+        why = committer.commit(self.repo, path, "m", tries=2, wait_s=0.01)
+        self.assertIn(committer.LOCKED, why)
+        os.remove(lock)
+        self.assertIsNone(committer.commit(self.repo, path, "m", tries=2, wait_s=0.01))
+
+    def test_refusals(self):
+        outside = os.path.join(self.tmp.name, "plain")
+        os.makedirs(outside)
+        with self.assertRaisesRegex(machine.ReproError, f"{outside}.* not in a git work tree"):
+            committer.repository([os.path.join(self.repo, "results"), outside])
+        second = os.path.join(self.tmp.name, "second")
+        self.git("init", "-q", second)
+        with self.assertRaisesRegex(machine.ReproError, "different git work trees"):
+            committer.repository([self.repo, second])
+        later = os.path.join(self.repo, "not", "made", "yet")
+        self.assertEqual(committer.repository([later]), os.path.realpath(self.repo))
 
 
 class StatsTest(unittest.TestCase):

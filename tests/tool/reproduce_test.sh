@@ -41,10 +41,27 @@ grid_kernel=$(PYTHONPATH="$root/scripts" /usr/bin/python3 -c \
   'import sys; from repro.machine import kernel_of; print(kernel_of(sys.argv[1]))' "$apb")
 [[ "$grid_kernel" == "$apb_kernel" ]] || fail "the grid names the kernel '$grid_kernel', apb '$apb_kernel'"
 
-# 1. the backbone: meta-training unit, provenance attributes, adapt reads it unchanged
-"${repro[@]}" run --minutes 5 --only meta-train > "$work/run1.log"
+# 1. the backbone: meta-training unit, provenance attributes, adapt reads it unchanged;
+# run --commit refuses results outside git, then commits the unit's paths alone
+if "${repro[@]}" run --minutes 5 --only meta-train --commit > "$work/run0.log" 2>&1 ||
+   ! grep -q -- "--commit: $work/results is not in a git work tree" "$work/run0.log"; then
+  cat "$work/run0.log"; fail "run --commit outside a git work tree was not refused by name"
+fi
+export GIT_AUTHOR_NAME=t GIT_AUTHOR_EMAIL=t@example.org GIT_COMMITTER_NAME=t \
+       GIT_COMMITTER_EMAIL=t@example.org
+git init -q "$work" && touch "$work/staged" && git -C "$work" add staged
+"${repro[@]}" run --minutes 5 --only meta-train --commit > "$work/run1.log"
 backbone="$work/backbones/test-cheetah-vel.h5"
 [[ "$(state_of meta-train/test-cheetah-vel)" == done ]] || fail "meta-training unit not done"
+committed="$(git -C "$work" show --name-only --format=%s HEAD)"
+grep -q "^results: meta-train/test-cheetah-vel (.* kernel, [0-9]* cores; binary of test)$" \
+  <<< "$committed" || fail "no commit of the unit: $committed"
+for f in backbones/test-cheetah-vel.h5 results/meta-train/test-cheetah-vel/curve.csv \
+         "results/calibration/.*\.json"; do
+  grep -qx "$f" <<< "$committed" || fail "$f not in the unit's commit: $committed"
+done
+! grep -q "^runs/\|^staged$" <<< "$committed" || fail "the unit's commit took other paths"
+[[ "$(git -C "$work" diff --cached --name-only)" == staged ]] || fail "the staged file was touched"
 /usr/bin/python3 - "$backbone" "$work/plain.h5" <<'PY'
 import shutil, sys
 import h5py
