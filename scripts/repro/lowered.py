@@ -38,18 +38,35 @@ def start(cmd, nice, **popen_args):
                             preexec_fn=lambda: _lower(nice, parent), **popen_args)
 
 
+def run(cmd, nice, on_signal, **popen_args):
+    """Runs `cmd` as `start` does, with on_signal(child, signum) handling INT, TERM and HUP
+    until it ends (it may raise); returns its exit status (-N for a signal N)."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, FORWARDED)  # a signal before the handlers waits
+    old = {}
+    try:
+        child = start(cmd, nice, **popen_args)
+        for s in FORWARDED:
+            old[s] = signal.signal(s, lambda signum, frame: on_signal(child, signum))
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, FORWARDED)
+        return child.wait()
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, FORWARDED)  # also when `cmd` did not start
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+def forward(child, signum):
+    if child.poll() is None:
+        child.send_signal(signum)
+
+
 def main(argv):
     if len(argv) < 3 or not argv[1].lstrip("-").isdigit():
         sys.exit("usage: python3 -m repro.lowered NICE CMD [ARG ...]")
-    signal.pthread_sigmask(signal.SIG_BLOCK, FORWARDED)  # a signal before the handlers waits
     try:
-        child = start(argv[2:], int(argv[1]))
+        rc = run(argv[2:], int(argv[1]), forward)
     except OSError as e:
         sys.exit(f"repro.lowered: {argv[2]}: {e.strerror}")
-    for s in FORWARDED:
-        signal.signal(s, lambda signum, frame: child.send_signal(signum))
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, FORWARDED)
-    rc = child.wait()
     return rc if rc >= 0 else 128 - rc
 
 

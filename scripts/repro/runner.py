@@ -7,7 +7,6 @@ import os
 import re
 import shlex
 import shutil
-import signal
 import subprocess
 import time
 
@@ -46,34 +45,22 @@ def shell_line(args):
     return " ".join(shlex.quote(a) for a in args)
 
 
-_child = None
-
-
-def _forward(signum, frame):
-    if _child is not None and _child.poll() is None:
-        _child.send_signal(signum)
+def _interrupt(child, signum):
+    """The unit stops: apb gets the signal too (the unit resumes from its last checkpoint)."""
+    lowered.forward(child, signum)
     raise KeyboardInterrupt(f"signal {signum}")
 
 
 def run_apb(ctx, args, log_path):
     """Runs `apb ARGS` at nice, logging to `log_path`; returns (exit code, wall seconds)."""
-    global _child
     env = dict(os.environ, APB_DATA=os.path.join(ROOT, "data"))
-    cmd = [ctx.binary.path, *args]
     start = time.monotonic()
     with open(log_path, "a") as log:
         log.write(f"# {utc_now()} {shell_line(['apb', *args])}\n")
         log.flush()
         fds = (ctx.lock_fd,) if ctx.lock_fd is not None else ()
-        _child = lowered.start(cmd, ctx.nice, cwd=ROOT, env=env, stdout=log,
-                               stderr=subprocess.STDOUT, pass_fds=fds)
-        old = {s: signal.signal(s, _forward) for s in lowered.FORWARDED}
-        try:
-            rc = _child.wait()
-        finally:
-            for s, h in old.items():
-                signal.signal(s, h)
-            _child = None
+        rc = lowered.run([ctx.binary.path, *args], ctx.nice, _interrupt, cwd=ROOT, env=env,
+                         stdout=log, stderr=subprocess.STDOUT, pass_fds=fds)
     return rc, time.monotonic() - start
 
 

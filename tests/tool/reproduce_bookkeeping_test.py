@@ -405,22 +405,36 @@ class RunApbTest(FakeApbCase):
         with open(self.log) as f:
             return f.read().splitlines()
 
-    def test_dies_with_its_parent(self):
+    def started_parent(self):
+        """A process running a 60-s fake apb through run_apb, and the fake's pid."""
         parent = subprocess.Popen(
             [sys.executable, "-c",
              "import sys, types; sys.path.insert(0, sys.argv[1]); from repro import runner; "
              "ctx = types.SimpleNamespace(binary=types.SimpleNamespace(path=sys.argv[2]), "
-             "nice=1, lock_fd=None); runner.run_apb(ctx, ['60'], sys.argv[3])",
-             os.path.join(grid.ROOT, "scripts"), self.fake, self.log])
+             "nice=1, lock_fd=None)\n"
+             "try: runner.run_apb(ctx, ['60'], sys.argv[3])\n"
+             "except KeyboardInterrupt as e: print('interrupted:', e)",
+             os.path.join(grid.ROOT, "scripts"), self.fake, self.log],
+            stdout=subprocess.PIPE, text=True)
         for _ in range(1000):  # up to 10 s for the fake apb to report
             if len(self.log_lines()) == 2:
                 break
             time.sleep(0.01)
         self.assertEqual(len(self.log_lines()), 2, "the fake apb did not start")
-        child = int(self.log_lines()[1].split()[0])
+        return parent, int(self.log_lines()[1].split()[0])
+
+    def test_dies_with_its_parent(self):
+        parent, child = self.started_parent()
         parent.kill()
-        parent.wait()
+        parent.communicate()
         self.assert_ends(child, "apb outlived its killed parent")
+
+    def test_term_stops_the_run_and_apb(self):
+        parent, child = self.started_parent()
+        parent.terminate()
+        out, _ = parent.communicate(timeout=30)
+        self.assertEqual(out, f"interrupted: signal {signal.SIGTERM}\n")
+        self.assert_ends(child, "apb outlived the TERM sent to its run")
 
 
 class LoweredCommandTest(FakeApbCase):
