@@ -13,7 +13,7 @@ import subprocess
 import sys
 
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
-FORWARDED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)  # the session's own are not sent
+FORWARDED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)  # a terminal sends them no more
 _libc = ctypes.CDLL(None, use_errno=True)  # loaded before any fork: the child only calls it
 
 
