@@ -373,6 +373,15 @@ class FakeApbCase(unittest.TestCase):
     def tearDown(self):
         self.tmp.cleanup()
 
+    def assert_lowered(self, line, nice):
+        """The fake's line says it ran as a session leader at `nice`, its autogroup too."""
+        pid, sid, niceness, *autogroup = line.split()
+        self.assertEqual(sid, pid)  # a session leader: an autogroup of its own
+        self.assertNotEqual(sid, str(os.getsid(0)))
+        self.assertEqual(int(niceness), os.nice(0) + nice)
+        if autogroup and os.access("/proc/self/autogroup", os.W_OK):  # where the kernel has
+            self.assertEqual(autogroup[1:], ["nice", str(nice)])  # them: "/autogroup-N nice K"
+
     def assert_ends(self, pid, message):
         """Fails (and kills `pid`) unless it ends within 5 s."""
         for _ in range(500):
@@ -392,12 +401,7 @@ class RunApbTest(FakeApbCase):
         rc, _ = runner.run_apb(ctx, ["0"], self.log)
         self.assertEqual(rc, 0)
         with open(self.log) as f:
-            pid, sid, nice, *autogroup = f.read().splitlines()[-1].split()
-        self.assertEqual(sid, pid)  # a session leader: an autogroup of its own
-        self.assertNotEqual(sid, str(os.getsid(0)))
-        self.assertEqual(int(nice), os.nice(0) + 7)
-        if autogroup and os.access("/proc/self/autogroup", os.W_OK):  # where the kernel has
-            self.assertEqual(autogroup[1:], ["nice", "7"])  # them: "/autogroup-N nice K"
+            self.assert_lowered(f.read().splitlines()[-1], 7)
 
     def log_lines(self):
         if not os.path.exists(self.log):
@@ -450,11 +454,7 @@ class LoweredCommandTest(FakeApbCase):
         p = self.lowered("4", self.fake, "0", "3")
         out, _ = p.communicate(timeout=30)
         self.assertEqual(p.returncode, 3)
-        pid, sid, nice, *autogroup = out.split()
-        self.assertEqual(sid, pid)
-        self.assertEqual(int(nice), os.nice(0) + 4)
-        if autogroup and os.access("/proc/self/autogroup", os.W_OK):
-            self.assertEqual(autogroup[1:], ["nice", "4"])
+        self.assert_lowered(out, 4)
 
     def test_term_reaches_the_command(self):
         p = self.lowered("0", self.fake, "60")
