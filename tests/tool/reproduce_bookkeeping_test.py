@@ -378,7 +378,7 @@ class FakeApbCase(unittest.TestCase):
         pid, sid, niceness, *autogroup = line.split()
         self.assertEqual(sid, pid)  # a session leader: an autogroup of its own
         self.assertNotEqual(sid, str(os.getsid(0)))
-        self.assertEqual(int(niceness), os.nice(0) + nice)
+        self.assertEqual(int(niceness), min(os.nice(0) + nice, 19))  # 19: the kernel's most
         if autogroup and os.access("/proc/self/autogroup", os.W_OK):  # where the kernel has
             self.assertEqual(autogroup[1:], ["nice", str(nice)])  # them: "/autogroup-N nice K"
 
