@@ -196,15 +196,20 @@ def fig5_section(datas, results, figures_dir):
 
 
 def in_distribution_section(datas, results, window=10):
-    """The MAML family's inner step on its meta-training tasks, per experiment that meta-trained."""
-    rows = []
+    """The MAML family's inner step on its meta-training tasks, per family it meta-trained on.
+    A test unit that meta-trained again (its donor finished before results kept policies)
+    repeats its donor's meta-training: a family's seed counts once, from the first experiment."""
+    by_family = {}  # family -> method's label -> {seed: gains}, in the grid's order
     for d in datas:
         for m, label in FIG5:
             if BASELINES.get(m, ("", ""))[1] != "maml":
                 continue
-            gains = results_io.meta_train_gains(results, d.exp.name, m, window)
-            if not gains:
-                continue
+            for family, seed, *g in results_io.meta_train_gains(results, d.exp.name, m, window):
+                by_family.setdefault(family, {}).setdefault(label, {}).setdefault(seed, g)
+    rows = []
+    for family, methods in by_family.items():
+        for label, seeds in methods.items():
+            gains = [seeds[s] for s in sorted(seeds)]
             windows = sorted({g[0] for g in gains})
             gains = [g[1:] for g in gains]
             cells = []
@@ -213,7 +218,7 @@ def in_distribution_section(datas, results, window=10):
                 post = np.mean([g[part][1] for g in gains])
                 each = ", ".join(num(g[part][1] - g[part][0], sign=True) for g in gains)
                 cells.append(f"{num(pre)} → {num(post)} ({num(post - pre, sign=True)}; seeds: {each})")
-            rows.append(f"| `{d.exp.name}` | {label} | {len(gains)} | "
+            rows.append(f"| `{family}` | {label} | {len(gains)} | "
                         f"{', '.join(map(str, windows))} | {cells[0]} | {cells[1]} |")
     if not rows:
         return []
@@ -223,7 +228,9 @@ def in_distribution_section(datas, results, window=10):
             f"the inner step, averaged over the first and the last W meta-iterations (W = "
             f"{window}, or half the iterations of a shorter run) and over seeds, the gain "
             "(after − before) in brackets with each seed's. The levels move with the tasks "
-            "drawn; the gain is what one adaptation step does in distribution.", "",
+            "drawn; the gain is what one adaptation step does in distribution. A seed is "
+            "counted once under the family it meta-trained on, also when a test unit "
+            "meta-trained it again (its donor finished before results kept policies).", "",
             "| meta-trained on | method | seeds | W | first W iterations | last W |",
             "|---|---|---|---|---|---|", *rows, ""]
 

@@ -6,6 +6,7 @@ import dataclasses
 import glob
 import os
 import re
+import tomllib
 
 import numpy as np
 
@@ -140,11 +141,12 @@ def baseline(results, experiment, method):
 
 def meta_train_gains(results, experiment, method, window=10):
     """Per finished seed that meta-trained (its meta_train.csv: a unit that tested another's
-    policy has none), the mean return of the meta-iterations' rollouts before and after the
-    inner step over the first and the last `window` iterations (half of them when there are
-    fewer than 2 x window): (window used, (pre, post) first, (pre, post) last). Each iteration
-    draws fresh training tasks, so the levels move and the gain (post - pre) is what an inner
-    step does in distribution."""
+    policy has none), the family it meta-trained on (its config.toml's), its seed and the mean
+    return of the meta-iterations' rollouts before and after the inner step over the first and
+    the last `window` iterations (half of them when there are fewer than 2 x window):
+    (family, seed, window used, (pre, post) first, (pre, post) last). Each iteration draws
+    fresh training tasks, so the levels move and the gain (post - pre) is what an inner step
+    does in distribution."""
     out = []
     for folder in finished(os.path.join(results, experiment, method, "seed*")):
         path = os.path.join(folder, "meta_train.csv")
@@ -156,7 +158,15 @@ def meta_train_gains(results, experiment, method, window=10):
         w = min(window, len(rows) // 2)
         if w < 1:
             raise ValueError(f"{path}: {len(rows)} meta-iteration(s), fewer than 2")
-        out.append((w, (pre[:w].mean(), post[:w].mean()), (pre[-w:].mean(), post[-w:].mean())))
+        config = os.path.join(folder, "config.toml")
+        try:
+            with open(config, "rb") as f:
+                family = tomllib.load(f)["family"]
+        except (OSError, tomllib.TOMLDecodeError, KeyError) as e:
+            raise ValueError(f"{config}: no meta-training family ({e})") from e
+        seed = int(os.path.basename(folder.rstrip("/"))[len("seed"):])
+        out.append((family, seed, w, (pre[:w].mean(), post[:w].mean()),
+                    (pre[-w:].mean(), post[-w:].mean())))
     return out
 
 

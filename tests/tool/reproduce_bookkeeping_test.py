@@ -597,16 +597,29 @@ class MetaDtStateTest(unittest.TestCase):
     def test_in_distribution_gain_by_hand(self):
         folder = os.path.join(self.ctx.results, "test-cheetah-vel", "maml")
         rows = "".join(f"{i + 1},{-10 - i},{-8 - 2 * i},0.01,1\n" for i in range(5))
-        store.write_unit(os.path.join(folder, "seed1"), {
-            "meta_train.csv": "iteration,pre_return,post_return,kl,line_search_tries\n" + rows,
-            store.UNIT_JSON: "{}"})
+        trained = {"meta_train.csv": "iteration,pre_return,post_return,kl,line_search_tries\n" +
+                   rows, "config.toml": 'family = "cheetah-vel"\n', store.UNIT_JSON: "{}"}
+        store.write_unit(os.path.join(folder, "seed1"), trained)
         store.write_unit(os.path.join(folder, "seed2"), {store.UNIT_JSON: "{}"})  # tested only
         # pre -10..-14, post -8, -10, ..., -16: first 2 iterations -10.5 -> -9, last 2 -13.5 -> -15
         gains = results_io.meta_train_gains(self.ctx.results, "test-cheetah-vel", "maml", 2)
-        self.assertEqual(gains, [(2, (-10.5, -9.0), (-13.5, -15.0))])
+        self.assertEqual(gains, [("cheetah-vel", 1, 2, (-10.5, -9.0), (-13.5, -15.0))])
         # a window past half the run: half of it (2 of 5)
         self.assertEqual(results_io.meta_train_gains(self.ctx.results, "test-cheetah-vel",
                                                      "maml", 3), gains)
+        # a test unit of another experiment that meta-trained seed 1 again: counted once, under
+        # the family it meta-trained on, not under its experiment
+        again = os.path.join(self.ctx.results, "test-cheetah-dir", "maml", "seed1")
+        store.write_unit(again, trained)
+        datas = [report.ExperimentData(self.ctx.results, e) for e in self.ctx.experiments]
+        table = [r for r in report.in_distribution_section(datas, self.ctx.results, 2)
+                 if r.startswith("| `")]
+        self.assertEqual(table, ["| `cheetah-vel` | MAML-TRPO | 1 | 2 | −10.5 → −9.0 (+1.5; "
+                                 "seeds: +1.5) | −13.5 → −15.0 (−1.5; seeds: −1.5) |"])
+        store.write_unit(again, {**trained, "config.toml": "steps = 5\n"}, replace=True)
+        with self.assertRaisesRegex(ValueError, r"test-cheetah-dir/maml/seed1/config.toml: no "
+                                    "meta-training family"):
+            results_io.meta_train_gains(self.ctx.results, "test-cheetah-dir", "maml")
 
     def test_figure5_curves_of_gradient_steps_and_of_episodes(self):
         # apb maml: two OOD tasks per gradient step, averaged; x = the batches spent before
