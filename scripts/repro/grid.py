@@ -125,12 +125,12 @@ def meta_training_key(method, preset, seed):
     return (method, repr(sorted(kept.items())), seed)
 
 
-def load_toml(path):
+def load_toml(path, what="preset"):
     try:
         with open(path, "rb") as f:
             return tomllib.load(f)
     except (OSError, tomllib.TOMLDecodeError) as e:
-        raise ReproError(f"preset {path}: {e}")
+        raise ReproError(f"{what} {path}: {e}")
 
 
 def left_out(experiments, exp):

@@ -6,11 +6,10 @@ import dataclasses
 import glob
 import os
 import re
-import tomllib
 
 import numpy as np
 
-from . import backbones, store
+from . import backbones, grid, store
 
 
 @dataclasses.dataclass
@@ -159,11 +158,9 @@ def meta_train_gains(results, experiment, method, window=10):
         if w < 1:
             raise ValueError(f"{path}: {len(rows)} meta-iteration(s), fewer than 2")
         config = os.path.join(folder, "config.toml")
-        try:
-            with open(config, "rb") as f:
-                family = tomllib.load(f)["family"]
-        except (OSError, tomllib.TOMLDecodeError, KeyError) as e:
-            raise ValueError(f"{config}: no meta-training family ({e})") from e
+        family = grid.load_toml(config, "unit config").get("family")
+        if family is None:
+            raise ValueError(f"{config}: no meta-training family")
         seed = int(os.path.basename(folder.rstrip("/"))[len("seed"):])
         out.append((family, seed, w, (pre[:w].mean(), post[:w].mean()),
                     (pre[-w:].mean(), post[-w:].mean())))

@@ -620,6 +620,10 @@ class MetaDtStateTest(unittest.TestCase):
         with self.assertRaisesRegex(ValueError, r"test-cheetah-dir/maml/seed1/config.toml: no "
                                     "meta-training family"):
             results_io.meta_train_gains(self.ctx.results, "test-cheetah-dir", "maml")
+        store.write_unit(again, {**trained, "config.toml": "family = \n"}, replace=True)
+        with self.assertRaisesRegex(machine.ReproError, r"unit config .*test-cheetah-dir/maml/seed1/"
+                                    "config.toml"):
+            results_io.meta_train_gains(self.ctx.results, "test-cheetah-dir", "maml")
 
     def test_figure5_curves_of_gradient_steps_and_of_episodes(self):
         # apb maml: two OOD tasks per gradient step, averaged; x = the batches spent before
