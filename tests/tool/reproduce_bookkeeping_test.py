@@ -255,8 +255,8 @@ class GridTest(unittest.TestCase):
         _, settings, units = grid.build("paper")
         pearl, maml = (by_id_of(units)[f"cheetah-vel/{m}/seed1"] for m in ("pearl", "maml"))
         table = {"cheetah": {"baselines": {"pearl": {"s_fixed": 60.0, "s_per_iteration": 30.0}}}}
-        # the reduced PEARL preset runs 100 iterations
-        self.assertEqual(rates.minutes(pearl, table, settings), (60 + 100 * 30) / 60)
+        # the reduced PEARL preset runs 40 iterations
+        self.assertEqual(rates.minutes(pearl, table, settings), (60 + 40 * 30) / 60)
         self.assertIsNone(rates.minutes(maml, table, settings))  # not calibrated
 
     def test_pearl_calibration_scales_its_updates(self):
