@@ -1,6 +1,7 @@
 #include "rl/collect_actor.h"
 
 #include <algorithm>
+#include <map>
 
 #include "common/error.h"
 #include "rl/action_noise.h"
@@ -22,6 +23,13 @@ std::unique_ptr<nn::Mlp> SacActor(nn::ParamSet& params, int tasks, const Learner
                                        params.AddGroup("actor"));
   params.Allocate();
   return mlp;
+}
+
+// The same information in two files of one run: kind, sizes, family and task parameters.
+bool SameLearners(const LearnerPolicyInfo& a, const LearnerPolicyInfo& b) {
+  return a.kind == b.kind && a.num_tasks == b.num_tasks && a.obs_dim == b.obs_dim &&
+         a.act_dim == b.act_dim && a.hidden == b.hidden && a.family == b.family &&
+         a.params == b.params;
 }
 
 }  // namespace
@@ -112,6 +120,39 @@ LoadedCollectActor LoadCollectActor(const std::string& path, const CollectActorO
   if (o.noise > 0.0) out.description += ", Gaussian action noise " + std::to_string(o.noise);
   out.actor = std::make_unique<ApbCollectActor>(ExtractTask(*loaded.policy, o.learner), o.noise);
   return out;
+}
+
+void WriteSacLearnerPicks(const std::vector<std::string>& sources, const std::string& path,
+                          const std::function<void(h5::File&)>& more) {
+  APB_CHECK(!sources.empty());
+  const LearnerPolicyInfo info = ReadLearnerPolicyInfo(sources.front());
+  if (info.kind != kSacKind)
+    throw Error(sources.front() + " is a '" + info.kind + "' policy, not apb sac's '" + kSacKind +
+                "'");
+  if (static_cast<size_t>(info.num_tasks) != sources.size())
+    throw Error(sources.front() + " holds " + std::to_string(info.num_tasks) + " learners, not " +
+                "the " + std::to_string(sources.size()) + " to pick");
+  nn::ParamSet picked;
+  const std::unique_ptr<nn::Mlp> out = SacActor(picked, info.num_tasks, info);
+  std::map<std::string, std::vector<int>> learners_of;  // each file, the learners it gives
+  for (size_t k = 0; k < sources.size(); ++k) learners_of[sources[k]].push_back(k);
+  for (const auto& [source, learners] : learners_of) {
+    if (!SameLearners(ReadLearnerPolicyInfo(source), info))
+      throw Error(source + ": not a policy file of the same run as " + sources.front() +
+                  " (another kind, size, family or task list)");
+    nn::ParamSet all;
+    const std::unique_ptr<nn::Mlp> net = SacActor(all, info.num_tasks, info);
+    const storage::CheckpointEntry entries[] = {{"actor", &all, nullptr}};
+    storage::LoadCheckpoint(source, entries);
+    for (size_t i = 0; i < picked.tensors().size(); ++i) {  // every tensor is stacked by task
+      APB_CHECK(picked.tensors()[i].size % info.num_tasks == 0);
+      const int64_t block = picked.tensors()[i].size / info.num_tasks;
+      for (int k : learners)
+        std::copy_n(all.Value(static_cast<int>(i)) + k * block, block,
+                    picked.Value(static_cast<int>(i)) + k * block);
+    }
+  }
+  SaveLearnerPolicy(path, picked, info, more);
 }
 
 }  // namespace apb::rl

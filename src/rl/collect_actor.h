@@ -7,9 +7,11 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "common/rng.h"
 #include "nn/apb_policy.h"
@@ -82,5 +84,12 @@ struct LoadedCollectActor {
 };
 // Throws apb::Error naming the file, --learner, or a flag that does not fit the file's kind.
 LoadedCollectActor LoadCollectActor(const std::string& path, const CollectActorOptions& options);
+
+// Writes an `apb sac` policy file whose learner k is learner k of sources[k], policy files of
+// one run (the same sizes and tasks; a file named twice is read once): Meta-DT's stage 0 keeps
+// each task's medium checkpoint so, in one file of one checkpoint's size. `more` as for
+// SaveLearnerPolicy. Throws apb::Error naming a file of another kind, size or task list.
+void WriteSacLearnerPicks(const std::vector<std::string>& sources, const std::string& path,
+                          const std::function<void(h5::File&)>& more = {});
 
 }  // namespace apb::rl

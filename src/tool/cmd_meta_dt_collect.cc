@@ -3,11 +3,15 @@
 //   DIR/sac/          the apb sac run of every training task in lockstep (curve, checkpoint.h5),
 //                     with DIR/sac/policies/step-N.h5 at every evaluation (the checkpoints the
 //                     medium one is chosen from) and DIR/sac/finished.txt once it is done;
-//   DIR/data/task-K.h5  one dataset per task, the medium checkpoint's sampled actions: the
+//   DIR/medium.h5     every task's medium checkpoint in one policy file (learner K: task K's),
+//                     with the choices (steps, returns) as attributes;
+//   DIR/data/task-K.h5  one dataset per task, medium.h5's learner K with sampled actions: the
 //                     directory stages 1 and 2 read (`apb meta-dt world-model --data DIR/data`);
 //   DIR/medium.csv    per task the chosen checkpoint and its dataset's returns.
 // `apb meta-dt --resume DIR` continues a stopped run: the SAC stage from its checkpoint, then
-// the datasets not yet written (each is renamed into place only when complete).
+// the datasets not yet written (each is renamed into place only when complete). A run with
+// medium.h5 needs no SAC stage: `--medium FILE` (a kept medium.h5 of the same preset and
+// budget, as scripts/reproduce keeps it) gives the datasets again, the same bits, in seconds.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -24,6 +28,7 @@
 #include "sim/registry.h"
 #include "storage/curve_file.h"
 #include "storage/dataset.h"
+#include "storage/hdf5.h"
 #include "tool/commands.h"
 #include "tool/invocation.h"
 #include "tool/preset.h"
@@ -37,7 +42,7 @@ constexpr uint64_t kTaskSamplerStream = 0x7a5c'0d70;  // the training tasks' dra
 constexpr uint64_t kDataSeedStream = 0xda7a'0000;     // + task: its dataset's seed
 
 struct DataFlags {
-  std::string preset, out;
+  std::string preset, out, medium;
   std::vector<std::string> sets;
   bool reduced = false;
   int64_t sac_steps = 0;
@@ -117,7 +122,8 @@ rl::MetaDtDataConfig ResolveConfig(const DataFlags& f, const CLI::App& cmd) {
 
 // A fresh run: refuses a directory with another stage-0 run's files unless --overwrite.
 void BeginFresh(const std::string& dir, bool overwrite) {
-  const char* const names[] = {"config.toml", "identity.toml", "medium.csv", "sac", "data"};
+  const char* const names[] = {"config.toml", "identity.toml", "medium.csv", "medium.h5", "sac",
+                               "data"};
   std::vector<std::string> found;
   for (const char* n : names)
     if (std::filesystem::exists(dir + "/" + n)) found.push_back(n);
@@ -185,6 +191,58 @@ std::vector<TaskChoice> ChooseCheckpoints(const rl::MetaDtDataConfig& c,
   return out;
 }
 
+constexpr char kMediumChoices[] = "medium_choices";    // attribute: per task one line
+constexpr char kMediumSacSteps[] = "medium_sac_steps";  // attribute: the SAC stage's steps
+
+// Each task's medium checkpoint into one policy file, learner k = task k's, the choices as a
+// text attribute (a line "step,return,first,final,target" per task, exact doubles).
+void WriteMediumFile(const std::vector<TaskChoice>& choice, int64_t sac_steps,
+                     const std::string& path) {
+  std::vector<std::string> sources;
+  std::ostringstream lines;
+  lines.precision(17);
+  for (const TaskChoice& t : choice) {
+    sources.push_back(t.policy);
+    lines << t.step << "," << t.ret << "," << t.first << "," << t.final << "," << t.target
+          << "\n";
+  }
+  rl::WriteSacLearnerPicks(sources, path, [&](h5::File& f) {
+    f.WriteAttribute("/", kMediumSacSteps, sac_steps);
+    f.WriteAttribute("/", kMediumChoices, lines.str());
+  });
+}
+
+// The choices of a medium.h5 of this run's tasks and SAC budget; throws naming the file.
+std::vector<TaskChoice> ReadMediumFile(const rl::MetaDtDataConfig& c, const std::string& path) {
+  const rl::LearnerPolicyInfo info = rl::ReadLearnerPolicyInfo(path);
+  if (info.family != c.family || info.params != c.params)
+    throw Error("meta-dt collect: " + path + " holds the policies of other tasks than the run's");
+  const h5::File f = h5::File::OpenReadOnly(path);
+  const int64_t steps = f.ReadIntAttribute("/", kMediumSacSteps);
+  if (steps != c.sac_steps)
+    throw Error("meta-dt collect: the medium checkpoints in " + path + " were chosen from a SAC "
+                "stage that finished after " + std::to_string(steps) + " steps, not the " +
+                std::to_string(c.sac_steps) + " asked for (start a new run)");
+  std::istringstream lines(f.ReadStringAttribute("/", kMediumChoices));
+  std::vector<TaskChoice> out;
+  std::string line;
+  while (std::getline(lines, line)) {
+    TaskChoice t;
+    char comma[4];
+    std::istringstream row(line);
+    if (!(row >> t.step >> comma[0] >> t.ret >> comma[1] >> t.first >> comma[2] >> t.final >>
+          comma[3] >> t.target) || std::string(comma, 4) != ",,,,")
+      f.Fail("/", std::string("attribute '") + kMediumChoices + "': a bad line '" + line + "'");
+    t.policy = path;
+    out.push_back(t);
+  }
+  if (out.size() != c.params.size())
+    f.Fail("/", std::string("attribute '") + kMediumChoices + "' has " +
+                    std::to_string(out.size()) + " lines for " + std::to_string(c.tasks) +
+                    " tasks");
+  return out;
+}
+
 std::string TaskFile(const std::string& dir, int k, int tasks) {
   const int width = std::max<int>(3, std::to_string(tasks - 1).size());
   std::string n = std::to_string(k);
@@ -202,7 +260,9 @@ void WriteTaskDataset(const rl::MetaDtDataConfig& c, const TaskChoice& t, int k,
   cc.num_envs = rl::CollectEnvsFor(c.episodes);
   cc.seed = Rng(c.seed, kDataSeedStream + k).NextU64() >> 11;  // within a preset's seed range
   cc.num_threads = threads;
-  cc.policy_source = actor.description;
+  // without the run's directory: the same dataset wherever medium.h5 is rolled out again
+  cc.policy_source = "medium.h5 (sac) learner " + std::to_string(k) + ", sampled actions: the "
+                     "checkpoint of SAC step " + std::to_string(t.step);
   cc.never_terminate = true;
   storage::DatasetOptions options;
   options.append.chunk_rows = std::min<int64_t>(options.append.chunk_rows, cc.transitions);
@@ -233,6 +293,10 @@ void Run(const DataFlags& f, const CLI::App& cmd) {
   const std::string dir = RunDirectory(f.out, f.run);
   const std::string header = "resolved configuration of an apb meta-dt collect run";
   const std::string identity = ConfigToToml(c, header, /*identity_only=*/true);
+  if (!f.medium.empty()) {  // before the directory is touched: a new run of the file's tasks
+    if (!f.run.resume.empty()) throw Error("meta-dt collect: --medium starts a new run, not --resume");
+    ReadMediumFile(c, f.medium);
+  }
   if (f.run.resume.empty()) {
     BeginFresh(dir, f.run.overwrite);
   } else if (!std::filesystem::exists(dir + "/identity.toml")) {
@@ -245,8 +309,20 @@ void Run(const DataFlags& f, const CLI::App& cmd) {
   storage::WriteTextFileAtomically(dir + "/config.toml", ConfigToToml(c, header));
   storage::WriteTextFileAtomically(dir + "/identity.toml", identity);
   WriteInvocation(dir);
-  RunSacStage(c, f, dir);
-  const std::vector<TaskChoice> choice = ChooseCheckpoints(c, dir + "/sac");
+  const std::string medium = dir + "/medium.h5";
+  if (!f.medium.empty()) {  // checked above
+    std::filesystem::copy_file(f.medium, medium + ".partial",
+                               std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::rename(medium + ".partial", medium);
+  }
+  if (std::filesystem::exists(medium)) {
+    std::printf("# %s: the medium checkpoints are chosen (no SAC stage needed)\n",
+                medium.c_str());
+  } else {
+    RunSacStage(c, f, dir);
+    WriteMediumFile(ChooseCheckpoints(c, dir + "/sac"), c.sac_steps, medium);
+  }
+  const std::vector<TaskChoice> choice = ReadMediumFile(c, medium);
   std::string csv =
       "task,param,checkpoint_step,checkpoint_return,first_return,final_return,target_return,"
       "data_mean_return,data_min_return,data_max_return\n";
@@ -280,6 +356,9 @@ void RegisterMetaDtCollect(CLI::App& meta_dt) {
   cmd->add_option("--set", f->sets, "preset override key=value (below [collect])");
   cmd->add_flag("--reduced", f->reduced, "the preset's reduced SAC budget (reduced_sac_steps)");
   cmd->add_option("--sac-steps", f->sac_steps, "SAC steps per task (default: the preset's)");
+  cmd->add_option("--medium", f->medium,
+                  "no SAC stage: the datasets from this medium.h5 of an earlier run of the same "
+                  "preset and budget (its medium checkpoints)");
   cmd->add_option("--threads", f->threads, "worker threads (0: all cores)");
   AddOutputFlags(cmd, &f->run);
   cmd->add_option("--out", f->out, "output directory (required unless --resume)");

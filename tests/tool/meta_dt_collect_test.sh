@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # apb meta-dt collect (stage 0) on the tiny test preset: a SAC per point-reach goal, each goal's
 # medium dataset, read by stages 1 and 2; a run SIGKILLed during its SAC stage and continued
-# with --resume (at 1 thread), and runs whose datasets were lost or half-written, end with the
-# datasets of the run never stopped (at 2 threads); bad input is refused by name.
+# with --resume (at 1 thread), runs whose datasets were lost or half-written, and a run of only
+# a kept medium.h5 (--medium: no SAC stage) end with the datasets of the run
+# never stopped (at 2 threads); bad input is refused by name.
 #   meta_dt_collect_test.sh PATH_TO_APB
 set -euo pipefail
 apb="$1"
@@ -32,7 +33,16 @@ for k, row in enumerate(rows):
     assert float(f.attrs["task_param"]) == float(row["param"])
     source = f.attrs["policy_source"]
     source = source.decode() if isinstance(source, bytes) else source
-    assert f"step-{row['checkpoint_step']}.h5" in source and "sampled" in source, source
+    assert source == (f"medium.h5 (sac) learner {k}, sampled actions: the checkpoint of SAC "
+                      f"step {row['checkpoint_step']}"), source  # no path of the run's
+    medium = h5py.File(f"{d}/medium.h5", "r")
+    assert int(medium.attrs["policy_num_tasks"]) == 2 and int(medium.attrs["medium_sac_steps"]) == 3000
+    # learner k of medium.h5 is learner k of the chosen step's policy file
+    step = h5py.File(f"{d}/sac/policies/step-{row['checkpoint_step']}.h5", "r")
+    for name, w in step["actor/params"].items():
+        block = w.shape[0] // 2
+        assert np.array_equal(medium["actor/params"][name][k * block:(k + 1) * block],
+                              w[k * block:(k + 1) * block]), name
     returns = f["rewards"][()].reshape(6, 30).sum(axis=1)
     assert abs(returns.mean() - float(row["data_mean_return"])) < 1e-3 * max(1, abs(returns.mean()))
     # the chosen checkpoint is the one nearest halfway from the first to the final return
@@ -76,9 +86,24 @@ rm "$work/a/data/task-001.h5" "$work/a/medium.csv"
 echo "half" > "$work/a/data/task-001.h5.partial"
 "$apb" meta-dt --resume "$work/a" > "$work/a.resumed2.log" 2>&1 || {
   cat "$work/a.resumed2.log"; fail "resume of the datasets"; }
-grep -q "the SAC stage is done" "$work/a.resumed2.log" || fail "the finished SAC stage ran again"
+grep -q "no SAC stage needed" "$work/a.resumed2.log" || fail "the finished SAC stage ran again"
 [[ ! -e "$work/a/data/task-001.h5.partial" ]] || fail "the partial dataset was left behind"
 same_data "$work/a"
+
+# --medium: a kept medium.h5 (what scripts/reproduce keeps) gives the datasets again, no SAC
+cp "$work/full/medium.h5" "$work/kept.h5"
+"$apb" "${stage0[@]}" --medium "$work/kept.h5" --out "$work/kept" > "$work/kept.log" 2>&1 || {
+  cat "$work/kept.log"; fail "the datasets from a kept medium.h5"; }
+[[ ! -e "$work/kept/sac" ]] || fail "a SAC stage ran beside medium.h5"
+same_data "$work/kept"
+expect_refusal "not the 600 asked for" "$apb" meta-dt collect --preset test-point-reach \
+  --sac-steps 600 --medium "$work/kept.h5" --out "$work/kept600"
+expect_refusal "holds the policies of other tasks" "$apb" "${stage0[@]}" --medium \
+  "$work/kept.h5" --set 'params=[0.5]' --out "$work/kept1"
+/usr/bin/python3 -c 'import sys, h5py
+with h5py.File(sys.argv[1], "r+") as f: f.attrs["medium_choices"] = "300,1,2\n"' "$work/kept.h5"
+expect_refusal "attribute 'medium_choices': a bad line '300,1,2'" "$apb" "${stage0[@]}" \
+  --medium "$work/kept.h5" --out "$work/kept" --overwrite
 
 # refusals, each naming what is wrong
 expect_refusal "already holds a run" "$apb" "${stage0[@]}" --out "$work/full"
