@@ -50,6 +50,7 @@ struct MetaDtFlags {
   int64_t updates = 0, eval_every = 0;
   uint64_t seed = 0;
   int threads = 0;
+  bool reduced = false;
   RunFlags run;
 };
 
@@ -89,6 +90,17 @@ rl::MetaDtRunConfig ResolveConfig(const MetaDtFlags& f, const CLI::App* cmd, boo
     const CLI::Option* o = cmd->get_option_no_throw(flag);
     return o != nullptr && o->count() > 0;
   };
+  if (f.reduced) {  // the preset's reduced budget of this stage
+    const char* key = train ? "reduced_train_updates" : "reduced_world_model_epochs";
+    if (train ? c.reduced_train_updates == 0 : c.reduced_world_model_epochs == 0)
+      throw Error(std::string("meta-dt: --reduced: the preset has no meta_dt.") + key);
+    if (train) {
+      c.train_updates = c.reduced_train_updates;
+    } else {
+      c.world_model_epochs = c.reduced_world_model_epochs;
+      c.world_model_updates = 0;
+    }
+  }
   if (given("--data")) c.data = f.data;
   if (given("--world-model")) c.world_model_file = f.world_model;
   if (given("--updates")) (train ? c.train_updates : c.world_model_updates) = f.updates;
@@ -223,6 +235,9 @@ void AddStageFlags(CLI::App* cmd, MetaDtFlags* f) {
   cmd->add_option("--set", f->run.sets, "preset override key=value (below [meta_dt])");
   cmd->add_option("--data", f->data, "directory of per-task datasets (apb collect), one per task");
   cmd->add_option("--updates", f->updates, "this stage's updates (default: the preset's)");
+  cmd->add_flag("--reduced", f->reduced,
+                "the preset's reduced budget: reduced_world_model_epochs (world-model), "
+                "reduced_train_updates (train)");
   cmd->add_option("--eval-every", f->eval_every, "updates per loss-curve point");
   cmd->add_option("--seed", f->seed, "seed of init and minibatches");
   cmd->add_option("--threads", f->threads, "worker threads (0: all cores)");

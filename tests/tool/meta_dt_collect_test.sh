@@ -3,7 +3,8 @@
 # medium dataset, read by stages 1 and 2; a run SIGKILLed during its SAC stage and continued
 # with --resume (at 1 thread), runs whose datasets were lost or half-written, and a run of only
 # a kept medium.h5 (--medium: no SAC stage) end with the datasets of the run
-# never stopped (at 2 threads); bad input is refused by name.
+# never stopped (at 2 threads); stages 1 and 2 run their --reduced budget; bad input is refused
+# by name.
 #   meta_dt_collect_test.sh PATH_TO_APB
 set -euo pipefail
 apb="$1"
@@ -61,6 +62,19 @@ mdt=(--preset test-point-reach --data "$work/full/data" --threads 2)
 "$apb" meta-dt train "${mdt[@]}" --world-model "$work/wm/world_model.h5" --updates 50 \
   --eval-every 25 --out "$work/dt" > "$work/dt.log" 2>&1 || {
   cat "$work/dt.log"; fail "stage 2 on stage 0's datasets"; }
+
+# --reduced: the preset's reduced budget of each stage (4 epochs of 360 transitions in
+# minibatches of 64: 23 world-model updates), refused by name where the preset has none
+"$apb" meta-dt world-model "${mdt[@]}" --reduced --set reduced_world_model_epochs=4 \
+  --eval-every 10 --out "$work/wm-reduced" > "$work/wm-reduced.log" 2>&1 || {
+  cat "$work/wm-reduced.log"; fail "stage 1 --reduced"; }
+grep -q "final loss at step 23:" "$work/wm-reduced.log" || fail "stage 1 --reduced: not 23 updates"
+"$apb" meta-dt train "${mdt[@]}" --world-model "$work/wm/world_model.h5" --reduced \
+  --set reduced_train_updates=30 --eval-every 10 --out "$work/dt-reduced" > "$work/dt-reduced.log" 2>&1 || {
+  cat "$work/dt-reduced.log"; fail "stage 2 --reduced"; }
+grep -q "final loss at step 30:" "$work/dt-reduced.log" || fail "stage 2 --reduced: not 30 updates"
+expect_refusal "the preset has no meta_dt.reduced_train_updates" "$apb" meta-dt train "${mdt[@]}" \
+  --world-model "$work/wm/world_model.h5" --reduced --out "$work/dt-x"
 
 same_data() {  # same_data DIR: DIR/data holds the uninterrupted run's datasets
   for k in 000 001; do

@@ -74,6 +74,8 @@ struct MetaDtRunConfig {
   int64_t world_model_updates = 0;  // 0: from world_model_epochs
   double world_model_epochs = 601;   // passes over all tasks' transitions (ignored if updates > 0)
   int64_t train_updates = 200000;
+  double reduced_world_model_epochs = 0;  // --reduced: the stages' reduced budget (0: none)
+  int64_t reduced_train_updates = 0;
   int64_t eval_every = 1000;        // updates per loss-curve point
   uint64_t seed = 0;
   int num_threads = 0;
@@ -88,6 +90,9 @@ void VisitFields(MetaDtRunConfig& c, V& v) {
   v.Field("world_model_updates", c.world_model_updates, {.lo = 0, .hi = 1e12, .identity = false});
   v.Field("world_model_epochs", c.world_model_epochs, {.lo = 0, .hi = 1e9, .identity = false});
   v.Field("train_updates", c.train_updates, {.lo = 1, .hi = 1e12, .identity = false});
+  v.Field("reduced_world_model_epochs", c.reduced_world_model_epochs,
+          {.lo = 0, .hi = 1e9, .identity = false});
+  v.Field("reduced_train_updates", c.reduced_train_updates, {.lo = 0, .hi = 1e12, .identity = false});
   v.Field("eval_every", c.eval_every, {.lo = 1, .hi = 1e12});
   v.Field("seed", c.seed, {.lo = 0, .hi = 9.0e15});
   v.Field("threads", c.num_threads, {.lo = 0, .hi = 4096, .identity = false});
