@@ -193,11 +193,13 @@ std::vector<TaskChoice> ChooseCheckpoints(const rl::MetaDtDataConfig& c,
 
 constexpr char kMediumChoices[] = "medium_choices";    // attribute: per task one line
 constexpr char kMediumSacSteps[] = "medium_sac_steps";  // attribute: the SAC stage's steps
+constexpr char kMediumIdentity[] = "medium_identity";   // attribute: the run's identity.toml
 
 // Each task's medium checkpoint into one policy file, learner k = task k's, the choices as a
-// text attribute (a line "step,return,first,final,target" per task, exact doubles).
+// text attribute (a line "step,return,first,final,target" per task, exact doubles), with the
+// run's identity and SAC budget, which a run from the file must share.
 void WriteMediumFile(const std::vector<TaskChoice>& choice, int64_t sac_steps,
-                     const std::string& path) {
+                     const std::string& identity, const std::string& path) {
   std::vector<std::string> sources;
   std::ostringstream lines;
   lines.precision(17);
@@ -208,16 +210,19 @@ void WriteMediumFile(const std::vector<TaskChoice>& choice, int64_t sac_steps,
   }
   rl::WriteSacLearnerPicks(sources, path, [&](h5::File& f) {
     f.WriteAttribute("/", kMediumSacSteps, sac_steps);
+    f.WriteAttribute("/", kMediumIdentity, identity);
     f.WriteAttribute("/", kMediumChoices, lines.str());
   });
 }
 
-// The choices of a medium.h5 of this run's tasks and SAC budget; throws naming the file.
-std::vector<TaskChoice> ReadMediumFile(const rl::MetaDtDataConfig& c, const std::string& path) {
-  const rl::LearnerPolicyInfo info = rl::ReadLearnerPolicyInfo(path);
-  if (info.family != c.family || info.params != c.params)
-    throw Error("meta-dt collect: " + path + " holds the policies of other tasks than the run's");
+// The choices of a medium.h5 of a run of this identity and SAC budget; throws naming the file.
+std::vector<TaskChoice> ReadMediumFile(const rl::MetaDtDataConfig& c, const std::string& identity,
+                                       const std::string& path) {
   const h5::File f = h5::File::OpenReadOnly(path);
+  if (f.ReadStringAttribute("/", kMediumIdentity) != identity)
+    throw Error("meta-dt collect: " + path + " comes from a stage-0 run of other settings than "
+                "this one's (its attribute " + kMediumIdentity + " is not this run's "
+                "identity.toml: another preset, seed or task list)");
   const int64_t steps = f.ReadIntAttribute("/", kMediumSacSteps);
   if (steps != c.sac_steps)
     throw Error("meta-dt collect: the medium checkpoints in " + path + " were chosen from a SAC "
@@ -295,7 +300,7 @@ void Run(const DataFlags& f, const CLI::App& cmd) {
   const std::string identity = ConfigToToml(c, header, /*identity_only=*/true);
   if (!f.medium.empty()) {  // before the directory is touched: a new run of the file's tasks
     if (!f.run.resume.empty()) throw Error("meta-dt collect: --medium starts a new run, not --resume");
-    ReadMediumFile(c, f.medium);
+    ReadMediumFile(c, identity, f.medium);
   }
   if (f.run.resume.empty()) {
     BeginFresh(dir, f.run.overwrite);
@@ -320,9 +325,9 @@ void Run(const DataFlags& f, const CLI::App& cmd) {
                 medium.c_str());
   } else {
     RunSacStage(c, f, dir);
-    WriteMediumFile(ChooseCheckpoints(c, dir + "/sac"), c.sac_steps, medium);
+    WriteMediumFile(ChooseCheckpoints(c, dir + "/sac"), c.sac_steps, identity, medium);
   }
-  const std::vector<TaskChoice> choice = ReadMediumFile(c, medium);
+  const std::vector<TaskChoice> choice = ReadMediumFile(c, identity, medium);
   std::string csv =
       "task,param,checkpoint_step,checkpoint_return,first_return,final_return,target_return,"
       "data_mean_return,data_min_return,data_max_return\n";

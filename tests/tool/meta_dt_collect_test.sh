@@ -112,7 +112,7 @@ cp "$work/full/medium.h5" "$work/kept.h5"
 same_data "$work/kept"
 expect_refusal "not the 600 asked for" "$apb" meta-dt collect --preset test-point-reach \
   --sac-steps 600 --medium "$work/kept.h5" --out "$work/kept600"
-expect_refusal "holds the policies of other tasks" "$apb" "${stage0[@]}" --medium \
+expect_refusal "comes from a stage-0 run of other settings" "$apb" "${stage0[@]}" --medium \
   "$work/kept.h5" --set 'params=[0.5]' --out "$work/kept1"
 /usr/bin/python3 -c 'import sys, h5py
 with h5py.File(sys.argv[1], "r+") as f: f.attrs["medium_choices"] = "300,1,2\n"' "$work/kept.h5"
