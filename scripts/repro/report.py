@@ -307,6 +307,31 @@ def maml_protocol_section(results):
             "|---|---|---|---|---|---|---|---|", *rows, ""]
 
 
+def pearl_in_distribution_section(results):
+    """The checks of scripts/pearl_in_distribution --keep: PEARL on its training range."""
+    checks = results_io.pearl_in_distribution(results)
+    if not checks:
+        return []
+    episodes = max(r.shape[1] for _, _, r in checks)
+    rows = [f"| {seed} | {s:,} | " + " | ".join(num(x) for x in r) + " |"
+            for seed, steps, returns in checks for s, r in zip(steps, returns)]
+    return ["#### In distribution: PEARL on its training range", "",
+            "`scripts/pearl_in_distribution --keep` (files in `results/in-distribution/`): "
+            "the grid unit's actor and encoder, as its run wrote them at its evaluations "
+            "(snapshots taken while it ran; the last is the unit's `policy.h5`), tested as "
+            "oyster's meta-test on 40 goal velocities at the midpoints of 40 equal bins of "
+            "the training range [0, 3]: the preset's episodes per goal, the first two with z "
+            "from the prior, the later ones from the posterior of the goal's context so far, "
+            "deterministic actions, no gradient steps. Mean return over the goals of each "
+            "episode against the environment steps of meta-training behind the policy; "
+            "oyster's metric is the last episode's. No published PEARL curve could be read "
+            "here (baselines.md §5.4), so there is no reference row.", "",
+            "| seed | meta-training env steps | " +
+            " | ".join(f"episode {e + 1}" + (" (prior z)" if e < 2 else " (posterior)")
+                       for e in range(episodes)) + " |",
+            "|---|---|" + "---|" * episodes, *rows, ""]
+
+
 def not_in_grid(experiments):
     """The sentence on what of Figure 5 the grid does not run, one clause per baseline."""
     groups = {}  # baselines of one preset folder left out on the same experiments: one clause
@@ -460,6 +485,7 @@ def build(results, experiments, settings, figures_dir):
           "its own earlier ones (the test column: the first → the last). "
           f"{not_in_grid(experiments)}", "", *fig5_section(datas, results, figures_dir), "",
           *in_distribution_section(datas, results), *maml_protocol_section(results),
+          *pearl_in_distribution_section(results),
           "### Figure 6: behaviour cloning", "",
           "Per seed the mean return of its evaluation episodes at H_eval; mean over seeds with "
           "a Student-t 95% interval, the difference with the bootstrap interval as above.", "",

@@ -1,6 +1,6 @@
 """Reading finished units back from results/ (only folders whose `done` manifest verifies):
 adaptation curves of a method and protocol with their seed groups joined, meta-training
-curves, BC returns; and the MAML family's in-distribution checks (not units)."""
+curves, BC returns; and the in-distribution checks of the MAML family and PEARL (not units)."""
 import csv
 import dataclasses
 import glob
@@ -213,6 +213,8 @@ def in_distribution(results):
         if not seed:  # a folder being filed (seedS.tmp)
             continue
         family, variant = folder.split(os.sep)[-3:-1]
+        if variant == "pearl":  # scripts/pearl_in_distribution's: pearl_in_distribution
+            continue
         params, returns = test_steps_curve(os.path.join(folder, "ood_curve.csv"))
         with open(os.path.join(folder, "command.txt")) as f:
             command = f.read().split("\n")
@@ -225,3 +227,41 @@ def in_distribution(results):
         out.append(InDistribution(family, variant, int(seed.group(1)), iterations, params,
                                   returns))
     return sorted(out, key=lambda c: (c.family, c.variant, c.seed))
+
+
+def pearl_test_episodes(folder):
+    """The policies scripts/pearl_in_distribution tested (folder/step<N>/adaptation.csv, N the
+    policy's meta-training env steps): (env steps (policies,), mean return over the test tasks
+    of each test episode (policies x episodes)). Every policy must have met the same tasks."""
+    steps, returns, tasks = [], [], None
+    for path in glob.glob(os.path.join(folder, "step*", "adaptation.csv")):
+        n = re.fullmatch(r"step(\d+)", os.path.basename(os.path.dirname(path)))
+        if not n:
+            continue
+        rows = read_rows(path)
+        episodes = sorted({int(r["episode"]) for r in rows})
+        by_episode = [[r for r in rows if int(r["episode"]) == e] for e in episodes]
+        params = [[float(r["test_param"]) for r in b] for b in by_episode]
+        if not rows or episodes != list(range(1, len(episodes) + 1)) or \
+                any(p != params[0] for p in params) or tasks not in (None, params[0]):
+            raise ValueError(f"{path}: not the same test tasks in every episode and policy")
+        tasks = params[0]
+        steps.append(int(n.group(1)))
+        returns.append([np.mean([float(r["return"]) for r in b]) for b in by_episode])
+    if not steps:
+        raise ValueError(f"{folder}: no step<N>/adaptation.csv")
+    order = np.argsort(steps)
+    return np.array(steps)[order], np.array(returns)[order]
+
+
+def pearl_in_distribution(results):
+    """The checks scripts/pearl_in_distribution --keep filed under
+    in-distribution/cheetah-vel/pearl/seed<S>/: (seed, env steps, returns) by seed, as
+    pearl_test_episodes."""
+    out = []
+    for folder in glob.glob(os.path.join(results, "in-distribution", "cheetah-vel", "pearl",
+                                         "seed*")):
+        seed = re.fullmatch(r"seed(\d+)", os.path.basename(folder))
+        if seed:  # not a folder being filed (seedS.tmp)
+            out.append((int(seed.group(1)), *pearl_test_episodes(folder)))
+    return sorted(out, key=lambda c: c[0])

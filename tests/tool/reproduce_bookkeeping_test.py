@@ -725,6 +725,48 @@ class MamlProtocolTest(unittest.TestCase):
             results_io.in_distribution(self.results)
 
 
+
+class PearlInDistributionTest(unittest.TestCase):
+    """The checks filed by scripts/pearl_in_distribution --keep, read back and tabled."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.seed1 = os.path.join(self.tmp.name, "in-distribution", "cheetah-vel", "pearl", "seed1")
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def policy(self, steps, rows):
+        folder = os.path.join(self.seed1, f"step{steps}")
+        os.makedirs(folder)
+        with open(os.path.join(folder, "adaptation.csv"), "w") as f:
+            f.write("train_env_steps,test_param,episode,test_steps,return\n" + rows)
+
+    def test_episode_means_by_policy_and_the_table(self):
+        # two goals, three episodes; the later policy (more steps) filed first
+        self.policy(4000, "0,0.5,1,200,-10\n0,0.5,2,400,-8\n0,0.5,3,600,-2\n"
+                          "0,2.5,1,200,-30\n0,2.5,2,400,-28\n0,2.5,3,600,-6\n")
+        self.policy(0, "0,0.5,1,200,-100\n0,0.5,2,400,-100\n0,0.5,3,600,-100\n"
+                       "0,2.5,1,200,-300\n0,2.5,2,400,-300\n0,2.5,3,600,-301\n")
+        os.makedirs(self.seed1.replace("seed1", "seed2.tmp"))  # being filed: not read
+        (seed, steps, returns), = results_io.pearl_in_distribution(self.tmp.name)
+        self.assertEqual((seed, steps.tolist()), (1, [0, 4000]))
+        self.assertEqual(returns.tolist(), [[-200, -200, -200.5], [-20, -18, -4]])
+        self.assertEqual(results_io.in_distribution(self.tmp.name), [])  # not a MAML check
+        md = "\n".join(report.pearl_in_distribution_section(self.tmp.name))
+        self.assertIn("| seed | meta-training env steps | episode 1 (prior z) | episode 2 (prior z) "
+                      "| episode 3 (posterior) |", md)
+        self.assertIn("| 1 | 0 | −200.0 | −200.0 | −200.5 |", md)
+        self.assertIn("| 1 | 4,000 | −20.0 | −18.0 | −4.0 |", md)
+        self.assertEqual(report.pearl_in_distribution_section(self.tmp.name + "/none"), [])
+
+    def test_policies_that_met_other_tasks_are_refused(self):
+        self.policy(0, "0,0.5,1,200,-1\n0,0.5,2,400,-1\n")
+        self.policy(10, "0,1.5,1,200,-1\n0,1.5,2,400,-1\n")
+        with self.assertRaisesRegex(ValueError, "adaptation.csv: not the same test tasks"):
+            results_io.pearl_in_distribution(self.tmp.name)
+
+
 class ProvenanceTest(unittest.TestCase):
     def test_check_names_the_differing_key(self):
         experiments, settings, _ = grid.build("test")

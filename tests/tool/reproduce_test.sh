@@ -7,7 +7,8 @@
 # refused by name; a Meta-DT unit killed in its second stage continues there, and a Meta-DT
 # data unit whose datasets are gone says so and blocks the units that read them until it is
 # redone; the whole grid finishes (the baselines' units with it: MAML, ANIL, CAVIA, PEARL,
-# VariBAD and Meta-DT on tiny presets) and scripts/figures redraws the same document twice.
+# VariBAD and Meta-DT on tiny presets), scripts/pearl_in_distribution tests the PEARL unit on its
+# training range, and scripts/figures redraws the same document twice.
 #   reproduce_test.sh PATH_TO_APB
 set -euo pipefail
 apb="$(realpath "$1")"
@@ -269,6 +270,18 @@ command = open(os.path.join(folder, "command.txt")).read()
 assert "--policy" in command and "cheetah-dir" in command, command
 PY
 done
+# scripts/pearl_in_distribution: the unit's policy on 40 goals of its training range, the
+# preset's 2 episodes each; one row of episode means per policy; a unit of another method refused
+pid="$work/pearl-in-distribution"
+OUT="$pid" "$root/scripts/pearl_in_distribution" "$work/results/test-cheetah-vel/pearl/seed1" \
+  > "$work/pid.log" 2>&1 || fail "scripts/pearl_in_distribution failed: $(tail -3 "$work/pid.log")"
+[[ $(ls -d "$pid"/step*/ | wc -l) == 1 && $(wc -l < "$pid"/step*/adaptation.csv) == 81 ]] ||
+  fail "scripts/pearl_in_distribution: not one test of 40 goals x 2 episodes"
+grep -qE '^[0-9]+ \| -?[0-9.]+ \| -?[0-9.]+$' "$pid/summary.txt" ||
+  fail "scripts/pearl_in_distribution: no row of episode means in $(cat "$pid/summary.txt")"
+if "$root/scripts/pearl_in_distribution" "$work/results/test-cheetah-vel/maml/seed1" \
+     > /dev/null 2> "$work/pid-err.log"; then fail "a MAML unit passed for a PEARL one"; fi
+grep -q "maml/seed1: not a PEARL unit" "$work/pid-err.log" || fail "unclear refusal: $(cat "$work/pid-err.log")"
 marker="$(grep -o '<!-- BEGIN scripts/figures[^>]*-->' "$root/scripts/figures")"
 printf '# t\n%s\n<!-- END scripts/figures -->\n' "$marker" > "$work/doc.md"
 figures=("$root/scripts/figures" --grid test --results "$work/results" --doc "$work/doc.md"
