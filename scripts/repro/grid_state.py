@@ -75,7 +75,12 @@ def unit_states(ctx, units, hashes=None):
                            stale_check(unit, ctx, hashes), progress)
         if unit.kind == "meta-dt-data" and s.state == "done":
             gone = meta_dt.datasets_gone(ctx, unit, store.read_unit_json(ctx.results_dir(unit)))
-            if gone:
+            medium = meta_dt.kept_medium(ctx, unit)
+            if gone and medium:  # rolled out again, no SAC stage: "stages" for the estimate
+                s = store.State("datasets gone", f"{gone}: the datasets are not committed; run "
+                                f"rolls them out again from {commands.rel(medium)}",
+                                stages={"sac": 1.0})
+            elif gone:
                 s = store.State("datasets gone", f"{gone}: the datasets are not committed; run "
                                 "regenerates them (and replaces its results folder)",
                                 meta_dt.data_progress(ctx.work_dir(unit)))
@@ -160,8 +165,8 @@ def running_state(ctx, unit, state, since):
 def remaining_minutes(unit, state, rate_table, settings, observed=None):
     if state.state not in UNFINISHED:
         return None
-    if unit.kind == "meta-dt":  # what is left of its stages (those of its seed may be done)
-        return rates.minutes(unit, rate_table, settings, state.stages)
+    if unit.kind == "meta-dt" or state.stages:  # what is left of its stages (those of its
+        return rates.minutes(unit, rate_table, settings, state.stages)  # seed may be done)
     if state.full_run:  # planned as a test of another unit's policy, which is not kept
         unit = dataclasses.replace(unit, meta_trained_by="")
     m = (observed or {}).get(cost_key(unit)) or rates.minutes(unit, rate_table, settings)

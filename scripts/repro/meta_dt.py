@@ -1,7 +1,9 @@
 """Meta-DT's units (docs/meta_dt.md). `meta-dt-data/<family>`: stage 0, `apb meta-dt collect
 --reduced`; its datasets stay in its work dir WORK/meta-dt-data/<family>/data (large, not
-committed; the unit regenerates them), results/ keeps medium.csv, the config, the command,
-the SAC stage's curve and every dataset's sha256. `<experiment>/meta-dt/seed<S>`: stages 1
+committed), results/ keeps medium.h5 (every task's medium checkpoint, a few MB), medium.csv,
+the config, the command, the SAC stage's curve and every dataset's sha256. Where the datasets
+are gone, the unit rolls them out again from its kept medium.h5 in a minute or two (`apb
+meta-dt collect --medium`: no SAC stage), the datasets of its record bit for bit. `<experiment>/meta-dt/seed<S>`: stages 1
 and 2 of seed S on those datasets, in WORK/meta-dt-data/<family>/seed<S>/{world-model,train}
 (shared by the experiments of the family: the second one finds them done), each resumed from
 its checkpoint; then the test on the experiment's OOD task in the unit's own work dir."""
@@ -19,6 +21,7 @@ DATASETS = "data"
 STAGES = ("world-model", "train")
 MODEL = {"world-model": "world_model.h5", "train": "policy.h5"}
 PREFIX = {"world-model": "wm", "train": "dt"}  # of its files in the unit's results folder
+MEDIUM = "medium.h5"  # the data unit's medium checkpoints: kept in results/, the datasets not
 
 
 def data_work(ctx, unit):
@@ -89,6 +92,14 @@ def datasets_gone(ctx, unit, record):
     return None
 
 
+def kept_medium(ctx, unit):
+    """The finished data unit's medium.h5 in results/, or None (none finished, or one that
+    finished before results kept it: its datasets come from its SAC stage again)."""
+    results = data_results(ctx, unit)
+    path = os.path.join(results, MEDIUM)
+    return path if store.verify(results) is None and os.path.exists(path) else None
+
+
 def data_progress(work):
     """Fraction of stage 0 done: its SAC stage's (the datasets take minutes of hours)."""
     if os.path.exists(os.path.join(work, "sac", "finished.txt")):
@@ -114,7 +125,11 @@ def stage_progress(ctx, unit):
 def run_data(ctx, unit):
     """Stage 0 in its work dir (continued with `apb meta-dt --resume`: the SAC stage from its
     checkpoint, then the datasets not written yet; a finished run only rewrites medium.csv),
-    then its small files into results/, replacing a record whose datasets were gone."""
+    then its small files into results/, replacing a record whose datasets were gone and whose
+    medium.h5 was not kept. With a kept medium.h5: roll_out_again."""
+    medium = kept_medium(ctx, unit)
+    if medium:
+        return roll_out_again(ctx, unit, medium)
     work = ctx.work_dir(unit)
     log = work + ".log"
     args = commands.meta_dt_collect(unit, ctx.settings, work)
@@ -134,12 +149,48 @@ def run_data(ctx, unit):
              "tasks": tasks, "transitions_per_task": per_task, "datasets": datasets,
              "datasets_sha256": datasets_digest(datasets), "final": wrote,
              "timing": runner.last_line(log, "time:")}
-    files = {"medium.csv": runner.read_text(os.path.join(work, "medium.csv")),
+    with open(os.path.join(work, MEDIUM), "rb") as f:
+        medium = f.read()
+    files = {MEDIUM: medium, "medium.csv": runner.read_text(os.path.join(work, "medium.csv")),
              "config.toml": runner.read_text(os.path.join(work, "config.toml")),
              "curve.csv": runner.read_text(os.path.join(work, "sac", "curve.csv")),
              "command.txt": runner.shell_line(["apb", *args]) + "\n",
              store.UNIT_JSON: runner.unit_record(ctx, unit, work, **extra)}
     store.write_unit(ctx.results_dir(unit), files, replace=True)
+
+
+def roll_out_again(ctx, unit, medium):
+    """The datasets of a finished data unit, gone from its work dir, rolled out again from its
+    kept medium.h5 (no SAC stage); its record stays, as they must be its datasets bit for bit."""
+    work = ctx.work_dir(unit)
+    log = work + ".log"
+    if os.path.isdir(work):
+        runner.clear(work)
+    os.makedirs(work, exist_ok=True)
+    args = commands.meta_dt_collect(unit, ctx.settings, work) + ["--medium", medium]
+    if runner.attempt(ctx, work, args, log) != 0 or \
+            not runner.last_line(log, "wrote ").endswith("medium.csv"):
+        raise ReproError(f"unit {unit.id}: apb meta-dt collect --medium did not write its "
+                         f"datasets; see {log}")
+    why = mismatch(ctx, unit, store.read_unit_json(data_results(ctx, unit)))
+    if why:
+        raise ReproError(f"unit {unit.id}: the datasets rolled out again from "
+                         f"{commands.rel(medium)} are not those of its record: {why} (remove "
+                         f"{commands.rel(data_results(ctx, unit))} to redo the unit)")
+    print(f"   {unit.id}: its datasets rolled out again from {commands.rel(medium)}, those of "
+          "its record", flush=True)
+
+
+def mismatch(ctx, unit, record):
+    """None if the work dir holds the datasets of the data unit's record, sha256 included,
+    else what differs."""
+    why = datasets_gone(ctx, unit, record)
+    if why is None:
+        folder = os.path.join(data_work(ctx, unit), DATASETS)
+        for name, f in sorted(record["datasets"].items()):
+            if content_sha256(os.path.join(folder, name), data_work(ctx, unit)) != f["sha256"]:
+                return f"{commands.rel(os.path.join(folder, name))} does not match its sha256"
+    return why
 
 
 def checked_datasets(ctx, unit):
@@ -148,13 +199,7 @@ def checked_datasets(ctx, unit):
     if store.verify(results) is not None:
         raise ReproError(f"unit {unit.id}: {results} is not a finished unit")
     record = store.read_unit_json(results)
-    why = datasets_gone(ctx, unit, record)
-    if why is None:
-        folder = os.path.join(data_work(ctx, unit), DATASETS)
-        for name, f in sorted(record["datasets"].items()):
-            if content_sha256(os.path.join(folder, name), data_work(ctx, unit)) != f["sha256"]:
-                why = f"{commands.rel(os.path.join(folder, name))} does not match its sha256"
-                break
+    why = mismatch(ctx, unit, record)
     if why:
         raise ReproError(f"unit {unit.id}: the datasets of {unit.deps[0]}: {why} (redo it: "
                          f"scripts/reproduce run --only {unit.deps[0]})")

@@ -318,15 +318,17 @@ def _training_seconds(r, learners, steps, updates, eval_every, episodes):
 
 
 def meta_dt_seconds(unit, r, settings, stages=None):
-    """Seconds of a Meta-DT unit from its family's rates: stage 0 for the data unit; stages 1
-    and 2 (less the fraction of each already done, `stages`) and the test for the others."""
+    """Seconds of a Meta-DT unit from its family's rates, less the fraction of each stage
+    already done (`stages`): stage 0 for the data unit (its SAC stage, "sac", then the
+    datasets' roll-out); stages 1 and 2 and the test for the others."""
     sac_steps, tasks, per_task, wm_updates, dt_updates = commands.meta_dt_budget(unit)
     if unit.kind == "meta-dt-data":
         c = commands._preset(unit)["collect"]
-        return (_training_seconds(r["sac"], tasks, sac_steps,
-                                  sac_steps - int(c.get("start_steps", 2000)),
-                                  int(c.get("checkpoint_every", 4000)),
-                                  int(c.get("eval_episodes", 5)))
+        sac = _training_seconds(r["sac"], tasks, sac_steps,
+                                sac_steps - int(c.get("start_steps", 2000)),
+                                int(c.get("checkpoint_every", 4000)),
+                                int(c.get("eval_episodes", 5)))
+        return (sac * (1 - (stages or {}).get("sac", 0))
                 + tasks * per_task / r["data_transitions_per_s"])
     sec = settings.meta_dt_episodes * r["test"]["s_per_episode"]
     for stage, updates in (("world-model", wm_updates), ("train", dt_updates)):

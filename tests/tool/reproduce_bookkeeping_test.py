@@ -220,6 +220,14 @@ class GridTest(unittest.TestCase):
         self.assertEqual(rates.minutes(u, table, settings, {"world-model": 1.0, "train": 0.5}),
                          math.ceil(left / 6) / 10)
         self.assertIsNone(rates.minutes(u, {"cheetah": {}}, settings))
+        # the data unit: 2 SACs of 300 steps (200 updates, 4 evaluations of one episode), then
+        # 2 datasets of 3 x 50 steps; with its SAC stage done (a kept medium.h5) the roll-out alone
+        data = by_id_of(units)["meta-dt-data/test-cheetah-vel"]
+        r["sac"] = {"updates_per_s": 100.0, "sim_steps_per_s": 600.0,
+                    "eval_steps_per_s": 4 * 2 * rates.EPISODE_STEPS}
+        r["data_transitions_per_s"] = 30.0
+        self.assertEqual(rates.minutes(data, table, settings), math.ceil((4 + 1 + 1 + 10) / 6) / 10)
+        self.assertEqual(rates.minutes(data, table, settings, {"sac": 1.0}), math.ceil(10 / 6) / 10)
 
     def test_nothing_left_out(self):
         experiments, _, _ = grid.build("test")

@@ -200,9 +200,11 @@ grep -Eq "^unfinished: .* for [0-9]+ unit\(s\) on this machine; [1-9][0-9]* more
   "$work/status.log" || { tail -3 "$work/status.log"; fail "status hides the units it has no rate for"; }
 echo "reproduce_test: an outside run imports as the grid's unit; unfinished or changed runs are refused"
 
-# 6. Meta-DT: the data unit (stage 0), then a unit killed in stage 2 continues there
+# 6. Meta-DT: the data unit (stage 0; its medium checkpoints kept), then a unit killed in
+# stage 2 continues there
 "${repro[@]}" run --minutes 5 --only meta-dt-data > /dev/null
 data="$work/runs/meta-dt-data/test-cheetah-vel"
+[[ -f "$work/results/meta-dt-data/test-cheetah-vel/medium.h5" ]] || fail "the data unit kept no medium.h5"
 unit=test-cheetah-vel/meta-dt/seed1
 kill_unit "$unit" "$data/seed1/train/checkpoint.h5" "$work/mdt-killed.log"
 [[ -f "$data/seed1/world-model/world_model.h5" ]] || fail "stage 2 ran before stage 1"
@@ -219,17 +221,24 @@ cmp "$work/mdt-direct/curve.csv" "$work/results/$unit/dt_curve.csv" || fail "res
 grep -q "train done in $data/seed1/train" "$work/mdt-dir.log" || fail "stage 2 not shared"
 grep -q -- "--family cheetah-dir --param -1.0" "$work/results/test-cheetah-dir/meta-dt/seed1/command.txt" ||
   fail "test-cheetah-dir's Meta-DT is not tested on cheetah-dir"
-# datasets gone (another machine): the data unit says so, the units reading them are blocked
+# datasets gone (another machine): the data unit says so, the units reading them are blocked;
+# its run rolls them out again from the kept medium.h5 (no SAC stage), its record unchanged
 cp "$work/results/test-cheetah-dir/meta-dt/seed1/ood_curve.csv" "$work/ood-before.csv"
+cp "$work/results/meta-dt-data/test-cheetah-vel/done" "$work/data-done-before"
 rm -r "$data" "$work/results/test-cheetah-dir/meta-dt/seed1"
 "${repro[@]}" status --units > "$work/status.log"
-grep -q "meta-dt-data/test-cheetah-vel *datasets gone .*data/task-000.h5 is missing" \
+grep -q "meta-dt-data/test-cheetah-vel *datasets gone .*data/task-000.h5 is missing: .* rolls them out again from .*medium.h5" \
   "$work/status.log" || { cat "$work/status.log"; fail "gone datasets are not named"; }
 grep -q "test-cheetah-dir/meta-dt/seed1 *blocked *[0-9.]* min *needs meta-dt-data/test-cheetah-vel (datasets gone)" \
   "$work/status.log" || { cat "$work/status.log"; fail "a unit without its datasets is not blocked"; }
 grep -q "test-cheetah-vel/meta-dt/seed1 *done" "$work/status.log" ||
   fail "a finished unit of the same datasets (regenerated bit for bit) is not done"
-"${repro[@]}" run --minutes 5 --only meta-dt-data > /dev/null
+"${repro[@]}" run --minutes 5 --only meta-dt-data > "$work/mdt-again.log"
+grep -q "its datasets rolled out again from .*medium.h5, those of its record" "$work/mdt-again.log" ||
+  { cat "$work/mdt-again.log"; fail "the datasets were not rolled out again from medium.h5"; }
+[[ ! -e "$data/sac" ]] || fail "the SAC stage ran again beside a kept medium.h5"
+cmp "$work/data-done-before" "$work/results/meta-dt-data/test-cheetah-vel/done" ||
+  fail "the data unit's record changed"
 "${repro[@]}" run --minutes 5 --only test-cheetah-dir/meta-dt > /dev/null
 cmp "$work/ood-before.csv" "$work/results/test-cheetah-dir/meta-dt/seed1/ood_curve.csv" ||
   fail "the regenerated datasets gave another test"
@@ -252,10 +261,11 @@ for f in medium.csv curve.csv config.toml command.txt; do
   [[ -s "$work/results/meta-dt-data/test-cheetah-vel/$f" ]] || fail "data unit file $f missing"
 done
 # the only HDF5 files in results/: the meta-trained policies of apb maml and apb pearl (a few
-# hundred KB at the presets' sizes), which test-cheetah-dir's units test instead of meta-training
+# hundred KB at the presets' sizes), which test-cheetah-dir's units test instead of
+# meta-training, and Meta-DT's medium checkpoints (a few MB), which give its datasets again
 kept="$(cd "$work/results" && find . -name '*.h5' | sort | tr '\n' ' ')"
-[[ "$kept" == "./test-cheetah-vel/anil/seed1/policy.h5 ./test-cheetah-vel/cavia/seed1/policy.h5 ./test-cheetah-vel/maml/seed1/policy.h5 ./test-cheetah-vel/pearl/seed1/policy.h5 " ]] ||
-  fail "HDF5 files in results/ other than the MAML family's and PEARL's policies: $kept"
+[[ "$kept" == "./meta-dt-data/test-cheetah-vel/medium.h5 ./test-cheetah-vel/anil/seed1/policy.h5 ./test-cheetah-vel/cavia/seed1/policy.h5 ./test-cheetah-vel/maml/seed1/policy.h5 ./test-cheetah-vel/pearl/seed1/policy.h5 " ]] ||
+  fail "HDF5 files in results/ other than the baselines' policies and Meta-DT's medium checkpoints: $kept"
 for v in maml anil cavia pearl; do
   /usr/bin/python3 - "$work/results" "$v" <<'PY' || fail "test-cheetah-dir/$v/seed1 did not test test-cheetah-vel's policy"
 import json, os, sys
