@@ -125,10 +125,11 @@ def meta_dt_collect(unit, settings, work):
 
 
 def meta_dt_stage(unit, settings, stage, data, world_model, out):
-    """Stage 1 (world-model) or 2 (train) of a Meta-DT unit's seed on the family's datasets."""
+    """Stage 1 (world-model) or 2 (train) of a Meta-DT unit's seed on the family's datasets,
+    at the preset's reduced budget (docs/meta_dt.md: within one 2-core session)."""
     wm = ["--world-model", rel(world_model)] if stage == "train" else []
     return ["meta-dt", stage, "--preset", rel(unit.preset_file), "--data", rel(data), *wm,
-            "--seed", str(unit.seed), *settings.train_extra, "--out", rel(out)]
+            "--seed", str(unit.seed), "--reduced", *settings.train_extra, "--out", rel(out)]
 
 
 def meta_dt_test(unit, settings, world_model, policy, out):
@@ -144,13 +145,17 @@ def meta_dt_test(unit, settings, world_model, policy, out):
 
 def meta_dt_budget(unit):
     """(SAC steps per task of stage 0, tasks, transitions per task, world-model updates,
-    transformer updates) of a Meta-DT unit's preset, as apb resolves them."""
+    transformer updates) of a Meta-DT unit's preset at its reduced budgets (stage 0's, and the
+    stages' where the preset has one), as apb resolves them."""
     p = _preset(unit)
     c, m = p["collect"], p.get("meta_dt", {})
     tasks = len(c["params"]) if "params" in c else int(c.get("tasks", 45))
     per_task = int(c.get("episodes", 100)) * int(c.get("horizon", 200))
-    wm = int(m.get("world_model_updates", 0))
+    epochs = float(m.get("reduced_world_model_epochs", 0))
+    wm = 0 if epochs > 0 else int(m.get("world_model_updates", 0))
     if wm <= 0:  # the reference's epochs over all tasks' transitions (cmd_meta_dt.cc)
         batch = int(m.get("world_model", {}).get("batch", 128))
-        wm = math.ceil(float(m.get("world_model_epochs", 601)) * tasks * per_task / batch)
-    return (int(c["reduced_sac_steps"]), tasks, per_task, wm, int(m.get("train_updates", 200000)))
+        wm = math.ceil((epochs or float(m.get("world_model_epochs", 601))) * tasks * per_task /
+                       batch)
+    dt = int(m.get("reduced_train_updates", 0)) or int(m.get("train_updates", 200000))
+    return (int(c["reduced_sac_steps"]), tasks, per_task, wm, dt)

@@ -480,7 +480,8 @@ def build(results, experiments, settings, figures_dir):
           "OOD task from consecutive episodes on it (the test column: the first episode → the "
           "last, at the last evaluation; VariBAD's iterations are meta-episodes); Meta-DT "
           "(`data/presets/meta_dt/`, datasets of the reduced SAC budget: unit "
-          "`meta-dt-data/<family>`) is trained offline on its family's datasets and runs "
+          "`meta-dt-data/<family>`) is trained offline on its family's datasets, at the "
+          "presets' reduced budget of its two stages, and runs "
           "successive episodes on the OOD task, the first zero-shot, the others prompted by "
           "its own earlier ones (the test column: the first → the last). "
           f"{not_in_grid(experiments)}", "", *fig5_section(datas, results, figures_dir), "",

@@ -195,9 +195,10 @@ class GridTest(unittest.TestCase):
     def test_meta_dt_commands_and_budget(self):
         _, settings, units = grid.build("paper")
         u = by_id_of(units)["cheetah-dir/meta-dt/seed3"]
-        # 45 tasks x 100 episodes x 200 steps, 601 epochs of minibatches of 128
+        # 45 tasks x 100 episodes x 200 steps; the reduced budgets: 50 epochs of minibatches
+        # of 128, 50 000 transformer updates
         self.assertEqual(commands.meta_dt_budget(u),
-                         (100000, 45, 20000, -(-601 * 45 * 20000 // 128), 200000))
+                         (100000, 45, 20000, -(-50 * 45 * 20000 // 128), 50000))
         test = commands.meta_dt_test(u, settings, "/w/wm.h5", "/w/policy.h5", "/w/t")
         self.assertEqual(test[test.index("--family") + 1:test.index("--family") + 4],
                          ["cheetah-dir", "--param", "-1.0"])
@@ -206,6 +207,9 @@ class GridTest(unittest.TestCase):
                                            "/w")
         self.assertEqual(collect[:5], ["meta-dt", "collect", "--preset",
                                        "data/presets/meta_dt/cheetah-vel.toml", "--reduced"])
+        for stage in ("world-model", "train"):  # at the preset's reduced budget too
+            self.assertIn("--reduced", commands.meta_dt_stage(u, settings, stage, "/w/d",
+                                                              "/w/wm.h5", "/w/s"))
 
     def test_meta_dt_minutes_less_its_done_stages(self):
         _, settings, units = grid.build("test")

@@ -213,7 +213,7 @@ kill_unit "$unit" "$data/seed1/train/checkpoint.h5" "$work/mdt-killed.log"
 grep -q "$unit: world-model done in" "$work/mdt-resumed.log" || fail "stage 1 ran again"
 grep -q "$unit: train: resuming from" "$work/mdt-resumed.log" || fail "stage 2 was not resumed"
 "$apb" meta-dt train --preset "$root/data/presets/meta_dt/test-cheetah-vel.toml" --data "$data/data" \
-  --world-model "$data/seed1/world-model/world_model.h5" --seed 1 --checkpoint-every 200 \
+  --world-model "$data/seed1/world-model/world_model.h5" --seed 1 --reduced --checkpoint-every 200 \
   --out "$work/mdt-direct" > /dev/null 2>&1 || fail "meta-dt train outside the grid"
 cmp "$work/mdt-direct/curve.csv" "$work/results/$unit/dt_curve.csv" || fail "resumed stage 2 differs"
 # the second experiment of the family shares stages 1 and 2 of its seed; its test is its own
