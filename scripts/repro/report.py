@@ -318,7 +318,8 @@ def pearl_in_distribution_section(results):
     return ["#### In distribution: PEARL on its training range", "",
             "`scripts/pearl_in_distribution --keep` (files in `results/in-distribution/`): "
             "the grid unit's actor and encoder, as its run wrote them at its evaluations "
-            "(snapshots taken while it ran; the last is the unit's `policy.h5`), tested as "
+            "(`scripts/snapshot_policies` beside the run; the last is the unit's `policy.h5`), "
+            "tested as "
             "oyster's meta-test on 40 goal velocities at the midpoints of 40 equal bins of "
             "the training range [0, 3]: the preset's episodes per goal, the first two with z "
             "from the prior, the later ones from the posterior of the goal's context so far, "
