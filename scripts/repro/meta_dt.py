@@ -3,8 +3,9 @@
 committed), results/ keeps medium.h5 (every task's medium checkpoint, a few MB), medium.csv,
 the config, the command, the SAC stage's curve and every dataset's sha256. Where the datasets
 are gone, the unit rolls them out again from its kept medium.h5 in a minute or two (`apb
-meta-dt collect --medium`: no SAC stage), the datasets of its record bit for bit. `<experiment>/meta-dt/seed<S>`: stages 1
-and 2 of seed S on those datasets, in WORK/meta-dt-data/<family>/seed<S>/{world-model,train}
+meta-dt collect --medium`: no SAC stage), the datasets of its record bit for bit.
+`<experiment>/meta-dt/seed<S>`: stages 1 and 2 (at the preset's reduced budget) of seed S on
+those datasets, in WORK/meta-dt-data/<family>/seed<S>/{world-model,train}
 (shared by the experiments of the family: the second one finds them done), each resumed from
 its checkpoint; then the test on the experiment's OOD task in the unit's own work dir."""
 import hashlib
