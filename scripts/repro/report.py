@@ -26,6 +26,10 @@ def num(x, digits=1, sign=False):
 
 
 def pm(values):
+    """mean ± std over seeds; one seed's value alone (no spread to show)."""
+    values = np.atleast_1d(np.asarray(values, float))
+    if values.size == 1:
+        return num(values[0])
     return f"{num(np.mean(values))} ± {num(np.std(values))}"
 
 

@@ -669,8 +669,9 @@ class MetaDtStateTest(unittest.TestCase):
         md = "\n".join(report.fig5_section([report.ExperimentData(self.ctx.results, exp)],
                                             self.ctx.results, figures))
         row = next(line for line in md.splitlines() if line.startswith("| MAML-TRPO |"))
-        # the end: -6 after 2 budgets; at APB's budget: the point after 2 steps (-8, at budget)
-        self.assertIn(f"| −6.0 ± 0.0 | −8.0 ± 0.0 ({budget:,}) |", row)
+        # the end: -6 after 2 budgets; at APB's budget: the point after 2 steps (-8, at budget);
+        # one seed: no "± 0.0"
+        self.assertIn(f"| −6.0 | −8.0 ({budget:,}) |", row)
         self.assertIn(f"at APB's {budget:,} OOD steps", md)
 
 
