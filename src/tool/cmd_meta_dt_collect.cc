@@ -299,7 +299,8 @@ void Run(const DataFlags& f, const CLI::App& cmd) {
   const std::string header = "resolved configuration of an apb meta-dt collect run";
   const std::string identity = ConfigToToml(c, header, /*identity_only=*/true);
   if (!f.medium.empty()) {  // before the directory is touched: a new run of the file's tasks
-    if (!f.run.resume.empty()) throw Error("meta-dt collect: --medium starts a new run, not --resume");
+    if (!f.run.resume.empty())
+      throw Error("meta-dt collect: --medium starts a new run, not --resume");
     ReadMediumFile(c, identity, f.medium);
   }
   if (f.run.resume.empty()) {

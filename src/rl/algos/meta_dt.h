@@ -92,7 +92,8 @@ void VisitFields(MetaDtRunConfig& c, V& v) {
   v.Field("train_updates", c.train_updates, {.lo = 1, .hi = 1e12, .identity = false});
   v.Field("reduced_world_model_epochs", c.reduced_world_model_epochs,
           {.lo = 0, .hi = 1e9, .identity = false});
-  v.Field("reduced_train_updates", c.reduced_train_updates, {.lo = 0, .hi = 1e12, .identity = false});
+  v.Field("reduced_train_updates", c.reduced_train_updates,
+          {.lo = 0, .hi = 1e12, .identity = false});
   v.Field("eval_every", c.eval_every, {.lo = 1, .hi = 1e12});
   v.Field("seed", c.seed, {.lo = 0, .hi = 9.0e15});
   v.Field("threads", c.num_threads, {.lo = 0, .hi = 4096, .identity = false});
