@@ -75,15 +75,13 @@ def unit_states(ctx, units, hashes=None):
                            stale_check(unit, ctx, hashes), progress)
         if unit.kind == "meta-dt-data" and s.state == "done":
             gone = meta_dt.datasets_gone(ctx, unit, store.read_unit_json(ctx.results_dir(unit)))
-            medium = meta_dt.kept_medium(ctx, unit)
-            if gone and medium:  # rolled out again, no SAC stage: "stages" for the estimate
+            medium = gone and meta_dt.kept_medium(ctx, unit)
+            if gone:  # with a kept medium.h5 only the roll-out is left (its SAC stage "done")
+                how = (f"rolls them out again from {commands.rel(medium)}" if medium else
+                       "regenerates them (and replaces its results folder)")
+                done = 0.0 if medium else meta_dt.data_progress(ctx.work_dir(unit))
                 s = store.State("datasets gone", f"{gone}: the datasets are not committed; run "
-                                f"rolls them out again from {commands.rel(medium)}",
-                                stages={"sac": 1.0})
-            elif gone:
-                s = store.State("datasets gone", f"{gone}: the datasets are not committed; run "
-                                "regenerates them (and replaces its results folder)",
-                                meta_dt.data_progress(ctx.work_dir(unit)))
+                                f"{how}", done, stages={"sac": 1.0} if medium else {})
         if unit.kind == "meta-dt" and s.state in ("missing", "partial"):
             s.stages = meta_dt.stage_progress(ctx, unit)
             if s.state == "missing" and any(s.stages.values()):
